@@ -32,7 +32,12 @@ from ._bodies import (
     ring as ring,
 )
 from ._friction import friction_wrench as friction_wrench
-from ._sliding import SlideResult as SlideResult, slide as slide
+from ._sliding import (
+    SlideResult as SlideResult,
+    Trajectory as Trajectory,
+    slide as slide,
+    slide_trajectory as slide_trajectory,
+)
 from ._surface import Surface as Surface
 
 __version__ = "0.1.0"

@@ -74,12 +74,11 @@ def disk_profile(num, den):
     ``t(0) = 2/3, t(inf) = 0``.
     """
     inside, q, eps = _split(num, den)
-    q2, e2 = q * q, eps * eps
-    f_in = 4.0 / jnp.pi * q * sp.cos2_sqrt(q2)
-    t_in = 4.0 / (3.0 * jnp.pi) * sp.sqrt3(q2)
-    f_out = 4.0 / jnp.pi * sp.cos2_sqrt(e2)
-    t_out = 4.0 / (3.0 * jnp.pi) * eps * sp.cos4_over_sqrt(e2)
-    return jnp.where(inside, f_in, f_out), jnp.where(inside, t_in, t_out)
+    m = jnp.where(inside, q * q, eps * eps)
+    c2, s3, q4 = sp.disk_integrals(m)
+    f = 4.0 / jnp.pi * c2 * jnp.where(inside, q, 1.0)
+    t = 4.0 / (3.0 * jnp.pi) * jnp.where(inside, s3, eps * q4)
+    return f, t
 
 
 def ring_profile(num, den):
@@ -88,11 +87,11 @@ def ring_profile(num, den):
     ``f(0) = 0, f(inf) = 1``, ``t(0) = 1, t(inf) = 0``.
     """
     inside, q, eps = _split(num, den)
-    f_in = 2.0 / jnp.pi * q * sp.e_minus_kc(q * q)
-    t_in = 2.0 / jnp.pi * sp.ellipe(q * q)
-    f_out = 2.0 / jnp.pi * sp.ellipe(eps * eps)
-    t_out = 2.0 / jnp.pi * eps * sp.e_minus_kc(eps * eps)
-    return jnp.where(inside, f_in, f_out), jnp.where(inside, t_in, t_out)
+    m = jnp.where(inside, q * q, eps * eps)
+    _, e, ekc, _ = sp.elliptic_set(m)
+    f = 2.0 / jnp.pi * jnp.where(inside, q * ekc, e)
+    t = 2.0 / jnp.pi * jnp.where(inside, e, eps * ekc)
+    return f, t
 
 
 def axisymmetric_profile(body, speed, spin):

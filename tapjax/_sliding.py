@@ -36,11 +36,13 @@ Because the loop has a fixed length (``lax.scan``), :func:`slide` supports
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.custom_derivatives import SymbolicZero
 
 from ._bodies import Points, PressureMap, check_body, radius_of_gyration
 from ._friction import check_twist, friction_wrench
@@ -250,7 +252,7 @@ def _pivot_finish(prob, u, y, j):
     return disp, t_elapsed + jnp.abs(omega) / alpha
 
 
-def _solve(prob, rtol, max_steps):
+def _solve(prob, rtol, max_steps, record=0):
     """Adaptive integration from u = 1 to u_end (``lax.while_loop``).
 
     Stops early when a discrete support starts to pivot (detected once the moving
@@ -271,11 +273,11 @@ def _solve(prob, rtol, max_steps):
         return jnp.any(stick), jnp.argmax(stick)
 
     def cond(c):
-        u, _, h, _, piv, _, _, n_tot = c
+        u, _, h, _, piv, _, _, n_tot = c[:8]
         return (u > u_end) & (n_tot < max_steps) & ~piv & (h > 1e-13 * u)
 
     def body_fn(c):
-        u, y, h, pmin, piv, jpiv, n_acc, n_tot = c
+        u, y, h, pmin, piv, jpiv, n_acc, n_tot = c[:8]
         h = jax.lax.stop_gradient(jnp.minimum(h, u - u_end))
         y1, err, pm = _dopri_step(prob, u, y, h)
         en = jnp.max(jnp.abs(err) / prob.scale) / rtol
@@ -288,13 +290,27 @@ def _solve(prob, rtol, max_steps):
         y_new = jnp.where(accept, y1, y)
         pmin = jnp.where(accept, jnp.minimum(pmin, pm), pmin)
         piv_new, j_new = pivot_of(u_new, y_new)
-        return (u_new, y_new, h_new, pmin, piv_new, j_new, n_acc + accept, n_tot + 1)
+        out = (u_new, y_new, h_new, pmin, piv_new, j_new, n_acc + accept, n_tot + 1)
+        if record:
+            bu, by = c[8], c[9]
+            idx = jnp.minimum(n_acc + 1, record - 1)
+            bu = jnp.where(accept, bu.at[idx].set(u_new), bu)
+            by = jnp.where(accept, by.at[idx].set(y_new), by)
+            out = out + (bu, by)
+        return out
 
     u0 = jnp.asarray(1.0, dtype)
     piv0, j0 = pivot_of(u0, prob.y0)
     c0 = (u0, prob.y0, h0, jnp.asarray(jnp.inf, dtype), piv0, j0, jnp.asarray(0), jnp.asarray(0))
-    u, y, _, pmin, piv, jpiv, n_acc, _ = jax.lax.while_loop(cond, body_fn, c0)
+    if record:
+        bu = jnp.full((record,), u0)
+        by = jnp.broadcast_to(prob.y0, (record, prob.y0.shape[0]))
+        c0 = c0 + (bu, by)
+    c = jax.lax.while_loop(cond, body_fn, c0)
+    u, y, _, pmin, piv, jpiv, n_acc, _ = c[:8]
     reached = (u <= u_end) | piv
+    if record:
+        return (u, y, pmin, reached, piv, jpiv, n_acc), (c[8], c[9])
     return u, y, pmin, reached, piv, jpiv, n_acc
 
 
@@ -310,6 +326,54 @@ def _slide_raw(body, surface, twist0, theta0, rtol, max_steps, s_max):
     ok = reached & (jnp.minimum(pmin, p_end) > 0) & jnp.all(jnp.isfinite(disp)) & jnp.isfinite(duration)
     ok = ok | ~prob.moving
     return disp, duration, ok, n_acc
+
+
+@functools.lru_cache(maxsize=None)
+def _differentiable_slide(rtol, max_steps, s_max):
+    """``_slide_raw`` with a JVP rule that supports reverse mode.
+
+    The adaptive loop is a ``lax.while_loop``: JAX can push tangents through it
+    (forward mode) but cannot transpose it.  The rule below therefore builds the
+    Jacobian of the float outputs with ``jacfwd`` -- only with respect to the leaves
+    whose tangents are not symbolically zero -- and returns ``J @ t``, which is linear
+    in the tangents and transposes to ``J^T ct`` for ``grad``/``vjp``/``jacrev``.
+    """
+
+    def raw(args):
+        return _slide_raw(*args, rtol, max_steps, s_max)
+
+    @jax.custom_jvp
+    def core(args):
+        return raw(args)
+
+    def rule(primals, tangents):
+        (args,), (targs,) = primals, tangents
+        leaves, treedef = jax.tree_util.tree_flatten(args)
+        tleaves = jax.tree_util.tree_leaves(targs, is_leaf=lambda x: isinstance(x, SymbolicZero))
+        active = [i for i, t in enumerate(tleaves) if not isinstance(t, SymbolicZero)]
+        out = None
+        if active:
+            def float_part(xs):
+                full = list(leaves)
+                for i, x in zip(active, xs):
+                    full[i] = x
+                d, t, ok, n = raw(jax.tree_util.tree_unflatten(treedef, full))
+                return jnp.concatenate([d, t[None]]), (d, t, ok, n)
+
+            jac, out = jax.jacfwd(float_part, has_aux=True)([leaves[i] for i in active])
+            tout = sum(
+                jnp.tensordot(jc, tleaves[i], axes=jnp.ndim(tleaves[i]))
+                for jc, i in zip(jac, active)
+            )
+        else:
+            out = raw(args)
+            tout = jnp.zeros(4, out[0].dtype)
+        d, t, ok, n = out
+        f0 = jax.dtypes.float0
+        return out, (tout[:3], tout[3], np.zeros(np.shape(ok), f0), np.zeros(np.shape(n), f0))
+
+    core.defjvp(rule, symbolic_zeros=True)
+    return core
 
 
 def slide(body, surface, twist0, theta0=0.0, *, rtol: float = DEFAULT_RTOL,
@@ -358,6 +422,132 @@ def slide(body, surface, twist0, theta0=0.0, *, rtol: float = DEFAULT_RTOL,
     theta0 = jnp.asarray(theta0, dtype=twist0.dtype)
     if theta0.shape != ():
         raise ValueError(f"theta0 must be a scalar, got shape {theta0.shape}")
-    disp, duration, ok, n = _slide_raw(body, surface, twist0, theta0, float(rtol), int(max_steps), float(s_max))
+    return _slide_jit(body, surface, twist0, theta0, float(rtol), int(max_steps), float(s_max))
+
+
+@functools.partial(jax.jit, static_argnums=(4, 5, 6))
+def _slide_jit(body, surface, twist0, theta0, rtol, max_steps, s_max):
+    core = _differentiable_slide(rtol, max_steps, s_max)
+    disp, duration, ok, n = core((body, surface, twist0, theta0))
     converged = ok & (surface.mu > 0)
     return SlideResult(disp, duration, converged, n)
+
+
+# ------------------------------------------------------------------------ trajectories
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Trajectory:
+    """Samples of a slide at a fixed rate (see :func:`slide_trajectory`).
+
+    times (K,) [s]; poses (K, 3) ``(x, y, theta)`` world frame, relative to the start
+    position (theta absolute); twists (K, 3) ``(vx, vy, omega)``; samples after rest
+    repeat the rest pose with zero twist.  ``duration`` and ``converged`` as in
+    :class:`SlideResult`; ``complete`` is False when ``num_samples`` ended before rest.
+    """
+
+    times: jax.Array
+    poses: jax.Array
+    twists: jax.Array
+    duration: jax.Array
+    converged: jax.Array
+    complete: jax.Array
+
+
+def _hermite(t0, t1, y0, y1, d0, d1, t):
+    h = t1 - t0
+    hs = jnp.where(h > 0, h, 1.0)
+    x = jnp.clip((t - t0) / hs, 0.0, 1.0)
+    h00 = (1 + 2 * x) * (1 - x) ** 2
+    h10 = x * (1 - x) ** 2
+    h01 = x * x * (3 - 2 * x)
+    h11 = x * x * (x - 1)
+    return h00 * y0 + h10 * hs * d0 + h01 * y1 + h11 * hs * d1
+
+
+@functools.partial(jax.jit, static_argnums=(4, 5, 6, 7, 8))
+def _trajectory_jit(body, surface, twist0, theta0, rate, num, rtol, max_steps, s_max):
+    prob = _Problem(body, surface, twist0, theta0, s_max)
+    (u, y, pmin, reached, piv, jpiv, n_acc), (bu, by) = _solve(prob, rtol, max_steps, record=max_steps + 1)
+    disp, duration, p_end = prob.finish(y)
+    if prob.support is not None:
+        disp_p, dur_p = _pivot_finish(prob, u, y, jpiv)
+        disp = jnp.where(piv, disp_p, disp)
+        duration = jnp.where(piv, dur_p, duration)
+    k, r0 = prob.k, prob.r0
+    # node times, poses and twists; unused buffer rows repeat the last accepted node
+    idx = jnp.arange(bu.shape[0])
+    valid = idx <= n_acc
+    bu = jnp.where(valid, bu, bu[n_acc])
+    by = jnp.where(valid[:, None], by, by[n_acc])
+    t_n = r0 * prob.inv_p0 * (1.0 - jnp.sqrt(bu)) + by[:, 6]
+    nn = by[:, :3] / safe_norm(by[:, :3])[:, None]
+    r = r0 * jnp.sqrt(bu)
+    tw = jnp.stack([r * nn[:, 0], r * nn[:, 1], r * nn[:, 2] / k], axis=-1)
+    pose = by[:, 3:6]
+    acc = jax.vmap(lambda tw_, th: friction_wrench(body, surface, tw_, th))(tw, pose[:, 2])
+    acc = acc / jnp.stack([body.mass, body.mass, body.inertia])
+    # the rest node (or the start of a pivot, completed analytically)
+    times = jnp.arange(num, dtype=twist0.dtype) / rate
+    rest_pose = jnp.concatenate([disp[:2], (disp[2] + theta0)[None]])
+    last_t = t_n[n_acc]
+    j = jnp.clip(jnp.searchsorted(t_n[: bu.shape[0]], times, side="right") - 1, 0, bu.shape[0] - 2)
+    j = jnp.minimum(j, jnp.maximum(n_acc - 1, 0))
+    ta, tb = t_n[j], t_n[j + 1]
+    pa, pb, va, vb, aa, ab = pose[j], pose[j + 1], tw[j], tw[j + 1], acc[j], acc[j + 1]
+    tt = times[:, None]
+    p_int = _hermite(ta[:, None], tb[:, None], pa, pb, va, vb, tt)
+    v_int = _hermite(ta[:, None], tb[:, None], va, vb, aa, ab, tt)
+    # beyond the last node: constant deceleration to rest (tail or pivot)
+    last_pose, last_tw = pose[n_acc], tw[n_acc]
+    tail_T = jnp.maximum(duration - last_t, 0.0)
+    frac = jnp.clip((times - last_t) / jnp.where(tail_T > 0, tail_T, 1.0), 0.0, 1.0)[:, None]
+    p_tail = last_pose + (rest_pose - last_pose) * (1.0 - (1.0 - frac) ** 2)
+    v_tail = last_tw * (1.0 - frac)
+    after = (times > last_t)[:, None]
+    poses = jnp.where(after, p_tail, p_int)
+    twists = jnp.where(after, v_tail, v_int)
+    rest = (times >= duration)[:, None]
+    poses = jnp.where(rest, rest_pose, poses)
+    twists = jnp.where(rest, 0.0, twists)
+    ok = reached & (pmin > 0) & jnp.all(jnp.isfinite(disp)) & (n_acc < max_steps)
+    ok = (ok | ~prob.moving) & (surface.mu > 0)
+    complete = times[-1] >= duration
+    return Trajectory(times, poses, twists, duration, ok, complete)
+
+
+def slide_trajectory(body, surface, twist0, theta0=0.0, *, rate: float = 500.0, num_samples: int | None = None,
+                     rtol: float = DEFAULT_RTOL, max_steps: int = 1024, s_max: float = DEFAULT_S_MAX) -> Trajectory:
+    """Sample a slide at ``rate`` [Hz] from the tap until rest (then padded with rest).
+
+    ``num_samples`` (static) fixes the output length; ``None`` runs :func:`slide` first
+    and uses ``ceil(duration * rate) + 2`` samples (not usable under ``jit``; pass a
+    number there).  Between integration nodes the pose and twist are cubic Hermite
+    interpolants (using twist and friction acceleration as derivatives); the last
+    ``exp(-2 s_max)`` of the energy, and a pivot about a support point, follow the exact
+    constant-deceleration motion in time.  These are the velocity profiles of Ch. 6.
+    Forward-mode differentiable.
+
+    Example
+    -------
+    >>> import tapjax
+    >>> tr = tapjax.slide_trajectory(tapjax.disk(0.05, 0.1), tapjax.Surface(0.25), [1.0, 0.0, 5.0])
+    >>> tr.poses.shape[1], bool(tr.complete)
+    (3, True)
+    """
+    check_body(body)
+    twist0 = check_twist(twist0, "twist0")
+    theta0 = jnp.asarray(theta0, dtype=twist0.dtype)
+    if not (isinstance(rate, (int, float)) and rate > 0):
+        raise ValueError(f"rate must be a positive number of samples per second, got {rate!r}")
+    if num_samples is None:
+        res = slide(body, surface, twist0, theta0, rtol=rtol, s_max=s_max)
+        dur = float(res.duration)
+        if not np.isfinite(dur):
+            raise ValueError("the slide did not come to rest (mu = 0?); pass num_samples explicitly")
+        num_samples = int(math.ceil(dur * rate)) + 2
+    if int(num_samples) < 2:
+        raise ValueError(f"num_samples must be >= 2, got {num_samples}")
+    return _trajectory_jit(body, surface, twist0, theta0, float(rate), int(num_samples), float(rtol),
+                           int(max_steps), float(s_max))
