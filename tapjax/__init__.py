@@ -14,6 +14,11 @@ work (``jax.config.update("jax_enable_x64", True)``), and the ``tapjax`` command
 turns it on.
 """
 
+from ._axisymmetric import (
+    balance as balance,
+    displacement_ratio as displacement_ratio,
+    eigendirection as eigendirection,
+)
 from ._bodies import (
     Annulus as Annulus,
     Disk as Disk,
