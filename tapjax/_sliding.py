@@ -10,27 +10,26 @@ the kinetic energy is ``M r^2 / 2`` and ``n`` is a unit vector.  With
 
 .. math::  \dot r = -p, \qquad \dot n = (A + p n)/r .
 
-Take as independent variable the fraction of kinetic energy already dissipated,
-``sigma = 1 - r^2/r_0^2`` (from 0 at the tap to 1 at rest).  Then
+Take as independent variable the remaining speed fraction ``u = r / r_0`` (from 1 at
+the tap to 0 at rest; ``1 - u^2`` is the fraction of kinetic energy dissipated).  Then
 
 .. math::
-   \frac{dn}{d\sigma} = \frac{A/p + n}{2(1-\sigma)}, \quad
-   \frac{dx}{d\sigma} = \frac{r_0^2}{2}\frac{n_{xy}}{p}, \quad
-   \frac{d\theta}{d\sigma} = \frac{r_0^2}{2}\frac{n_\omega}{k p}, \quad
-   \frac{dt}{d\sigma} = \frac{r_0}{2\sqrt{1-\sigma}}\frac{1}{p}.
+   \frac{dn}{du} = -\frac{A/p + n}{u}, \quad
+   \frac{dx}{du} = -r_0^2 u \frac{n_{xy}}{p}, \quad
+   \frac{d\theta}{du} = -r_0^2 u \frac{n_\omega}{k p}, \quad
+   \frac{dt}{du} = -\frac{r_0}{p}.
 
-The slide ends *exactly* at ``sigma = 1`` -- there is no event to locate, the
-integration interval is fixed, and the displacement, the duration and all their
-derivatives are smooth functions of the inputs (no step-size jumps).  We step on a
-geometric grid ``sigma_k = 1 - exp(-2 s_k)`` (uniform in ``s = -log(r/r_0)``, where the
-direction dynamics are autonomous and O(1)) with the Dormand-Prince 5(4) pair up to
-``s_max``, and close the last ``exp(-2 s_max)`` of the energy with the limiting
-direction (the exact motion once the direction has settled: constant deceleration).
-Pure translation and pure spin keep ``n`` constant, so their closed forms
+The slide ends *exactly* at ``u = 0`` -- there is no event to locate, the integration
+interval is fixed, and the displacement, the duration and their derivatives are smooth
+functions of the inputs (no step-size jumps).  An adaptive Dormand-Prince 5(4)
+integrator runs from ``u = 1`` to ``u = exp(-s_max)`` and the last ``exp(-2 s_max)``
+of the energy is closed along the settled direction (the exact motion once the
+direction has converged: constant deceleration).  Pure translation and pure spin keep
+``n`` constant, the right-hand sides are then polynomials in ``u``, and the closed forms
 (``x_f = v0^2/(2 mu g)``, ``t_f = v0/(mu g)``, Eqs. 2.26-2.27) come out to rounding.
 
-Because the loop has a fixed length (``lax.scan``), :func:`slide` supports
-``jax.jvp``/``jacfwd`` *and* ``jax.grad``/``jacrev``.
+The adaptive loop is a ``lax.while_loop`` (forward-mode differentiable); a custom JVP
+rule that forms the Jacobian explicitly makes ``grad``/``jacrev`` work as well.
 """
 
 from __future__ import annotations
@@ -108,8 +107,11 @@ def _accel(body, surface, k, n, theta):
 class _Problem:
     """The sigma-reformulated slide of one body from one twist (see module docstring).
 
-    The independent variable is ``u = 1 - sigma = (r/r0)^2`` running from 1 to
-    ``u_end = exp(-2 s_max)``; the state is ``y = (n, x, y, theta, t_corr)``.
+    The independent variable is ``u = sqrt(1 - sigma) = r/r0`` running from 1 to
+    ``u_end = exp(-s_max)``; the state is ``y = (n, x, y, theta, t)``.  In ``u`` the
+    position, angle and time derivatives are polynomial for a settled direction
+    (``dx/du = -r0^2 u n/p``, ``dt/du = -r0/p``), so Runge-Kutta steps reproduce the
+    constant-deceleration closed forms exactly.
     """
 
     def __init__(self, body, surface, twist0, theta0, s_max):
@@ -125,7 +127,7 @@ class _Problem:
         self.inv_p0 = 1.0 / p0
         self.theta0 = theta0
         self.support = _support_points(body)
-        self.u_end = jnp.asarray(math.exp(-2.0 * s_max), dtype)
+        self.u_end = jnp.asarray(math.exp(-s_max), dtype)
         self.y0 = jnp.concatenate([self.n0, jnp.zeros(2, dtype), theta0[None], jnp.zeros(1, dtype)])
         # error scales: direction (unit), distance r0^2/p0, time r0/p0
         length = jnp.where(moving, r0 * r0 * jnp.abs(self.inv_p0), 1.0)
@@ -133,24 +135,23 @@ class _Problem:
         self.scale = jnp.stack([1.0, 1.0, 1.0, length, length, length / k, tscale]).astype(dtype)
 
     def rhs(self, u, y):
-        """``dy/du`` (u decreasing) and the dissipation rate ``p``."""
+        """``dy/du`` and the dissipation rate ``p``."""
         n, theta = y[:3], y[5]
         nn, a, p = _accel(self.body, self.surface, self.k, n, theta)
         r0 = self.r0
-        dn = (a / p + nn) / (2.0 * u)
-        dx = 0.5 * r0 * r0 * nn[:2] / p
-        dth = 0.5 * r0 * r0 * nn[2] / (self.k * p)
-        dt = 0.5 * r0 / jnp.sqrt(u) * (1.0 / p - self.inv_p0)
+        dn = (a / p + nn) / u
+        dx = r0 * r0 * u * nn[:2] / p
+        dth = r0 * r0 * u * nn[2] / (self.k * p)
+        dt = r0 / p
         return -jnp.concatenate([dn, dx, dth[None], dt[None]]), p
 
     def finish(self, y):
         """Close the remaining ``u_end`` of the energy along the settled direction."""
         nn, _, p_end = _accel(self.body, self.surface, self.k, y[:3], y[5])
         r0, tail = self.r0, self.u_end
-        x = y[3:5] + 0.5 * r0 * r0 * tail * nn[:2] / p_end
-        theta = y[5] + 0.5 * r0 * r0 * tail * nn[2] / (self.k * p_end)
-        st = jnp.sqrt(tail)
-        duration = r0 * self.inv_p0 + y[6] - r0 * st * self.inv_p0 + r0 * st / p_end
+        x = y[3:5] + 0.5 * r0 * r0 * tail * tail * nn[:2] / p_end
+        theta = y[5] + 0.5 * r0 * r0 * tail * tail * nn[2] / (self.k * p_end)
+        duration = y[6] + r0 * tail / p_end
         disp = jnp.concatenate([x, (theta - self.theta0)[None]])
         disp = jnp.where(self.moving, disp, 0.0)
         duration = jnp.where(self.moving, duration, 0.0)
@@ -207,7 +208,7 @@ def _pivot_state(prob, u, y):
     pts, wts = prob.support
     body, surface, k = prob.body, prob.surface, prob.k
     nn = y[:3] / safe_norm(y[:3])
-    r = prob.r0 * jnp.sqrt(u)
+    r = prob.r0 * u
     v = r * nn[:2]
     omega = r * nn[2] / k
     theta = y[5]
@@ -247,9 +248,7 @@ def _pivot_finish(prob, u, y, j):
     pivot = com + rho
     com_f = pivot + rotate(-rho, dth)
     disp = jnp.concatenate([com_f, (y[5] + dth - prob.theta0)[None]])
-    r0 = prob.r0
-    t_elapsed = r0 * prob.inv_p0 + y[6] - r0 * jnp.sqrt(u) * prob.inv_p0
-    return disp, t_elapsed + jnp.abs(omega) / alpha
+    return disp, y[6] + jnp.abs(omega) / alpha
 
 
 def _solve(prob, rtol, max_steps, record=0):
@@ -481,9 +480,9 @@ def _trajectory_jit(body, surface, twist0, theta0, rate, num, rtol, max_steps, s
     valid = idx <= n_acc
     bu = jnp.where(valid, bu, bu[n_acc])
     by = jnp.where(valid[:, None], by, by[n_acc])
-    t_n = r0 * prob.inv_p0 * (1.0 - jnp.sqrt(bu)) + by[:, 6]
+    t_n = by[:, 6]
     nn = by[:, :3] / safe_norm(by[:, :3])[:, None]
-    r = r0 * jnp.sqrt(bu)
+    r = r0 * bu
     tw = jnp.stack([r * nn[:, 0], r * nn[:, 1], r * nn[:, 2] / k], axis=-1)
     pose = by[:, 3:6]
     acc = jax.vmap(lambda tw_, th: friction_wrench(body, surface, tw_, th))(tw, pose[:, 2])
