@@ -1,0 +1,181 @@
+"""The ``tapjax`` command line (a user of the public API only).
+
+``tapjax reproduce [NAME ...] [--quick] [--out DIR]`` runs the experiments in the
+repository's ``experiments/`` folder and writes their CSV/PNG files and an ``index.md``
+summary; ``tapjax slide`` simulates one slide from flags.  The CLI turns on float64.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import sys
+import time
+from pathlib import Path
+
+SHAPES = ("disk", "ring", "annulus", "rectangle", "square", "barbell")
+
+
+def _experiments_dir() -> Path:
+    here = Path(__file__).resolve().parent.parent / "experiments"
+    if here.is_dir():
+        return here
+    cwd = Path.cwd() / "experiments"
+    if cwd.is_dir():
+        return cwd
+    raise SystemExit("tapjax: cannot find the experiments/ folder (run from a checkout of tapjax)")
+
+
+def _load_experiments():
+    d = _experiments_dir()
+    if str(d) not in sys.path:
+        sys.path.insert(0, str(d))
+    found = {}
+    for path in sorted(d.glob("*.py")):
+        if path.name.startswith("_"):
+            continue
+        spec = importlib.util.spec_from_file_location(f"tapjax_experiment_{path.stem}", path)
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        if hasattr(mod, "NAME") and hasattr(mod, "run"):
+            found[mod.NAME] = mod
+    return found
+
+
+def _progress(items, desc):
+    try:
+        from tqdm import tqdm
+
+        return tqdm(items, desc=desc, unit="experiment")
+    except ImportError:  # tqdm is an optional extra
+        def gen():
+            n = len(items)
+            for i, it in enumerate(items):
+                print(f"[{i + 1}/{n}] {desc}: {it}", file=sys.stderr, flush=True)
+                yield it
+
+        return gen()
+
+
+def cmd_reproduce(args) -> int:
+    exps = _load_experiments()
+    names = args.names or list(exps)
+    unknown = [n for n in names if n not in exps]
+    if unknown:
+        print(f"tapjax reproduce: unknown experiment(s) {unknown}; choose from {sorted(exps)}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    sections = ["# tapjax reproduction of Huang (1997)", "",
+                f"Mode: {'quick' if args.quick else 'full'}.  Each section: our numbers beside the thesis's.", ""]
+    failed = 0
+    for name in _progress(names, "reproduce"):
+        mod = exps[name]
+        t0 = time.perf_counter()
+        try:
+            summary = mod.run(out / name, args.quick)
+        except Exception as exc:  # report and continue with the other experiments
+            failed += 1
+            sections += [f"## {name} ({getattr(mod, 'THESIS', '')})", "", f"FAILED: {exc!r}", ""]
+            print(f"tapjax reproduce: {name} failed: {exc!r}", file=sys.stderr)
+            continue
+        dt = time.perf_counter() - t0
+        sections += [f"## {name} -- thesis {summary.get('thesis', '')}", ""]
+        sections += [f"- {line}" for line in summary["lines"]]
+        sections += ["", "Files: " + ", ".join(f"[{f}]({name}/{f})" for f in summary.get("files", [])),
+                     f"(ran in {dt:.1f} s)", ""]
+        print(f"\n== {name} ==")
+        for line in summary["lines"]:
+            print("  " + line)
+    (out / "index.md").write_text("\n".join(sections))
+    print(f"\nwrote {out / 'index.md'}")
+    return 1 if failed else 0
+
+
+def _make_body(args):
+    import tapjax as tj
+
+    if args.shape == "disk":
+        return tj.disk(args.radius, args.mass)
+    if args.shape == "ring":
+        return tj.ring(args.radius, args.mass)
+    if args.shape == "annulus":
+        return tj.annulus(args.inner_radius, args.radius, args.mass)
+    if args.shape == "rectangle":
+        return tj.rectangle(args.width, args.height, args.mass)
+    if args.shape == "square":
+        return tj.rectangle(args.width, args.width, args.mass)
+    if args.shape == "barbell":
+        return tj.barbell(args.length, args.mass / 2.0)
+    raise ValueError(f"unknown shape {args.shape}")
+
+
+def cmd_slide(args) -> int:
+    import jax.numpy as jnp
+
+    import tapjax as tj
+
+    body = _make_body(args)
+    surf = tj.Surface(args.mu, args.g, args.torque_scale)
+    r = tj.slide(body, surf, jnp.asarray(args.twist, dtype=float), args.theta)
+    d = [float(x) for x in r.displacement]
+    out = {"shape": args.shape, "twist0": args.twist, "theta0": args.theta,
+           "displacement": {"dx_m": d[0], "dy_m": d[1], "dtheta_rad": d[2]},
+           "duration_s": float(r.duration), "converged": bool(r.converged), "steps": int(r.steps)}
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        print(f"{args.shape}: dx = {d[0]:.9g} m, dy = {d[1]:.9g} m, dtheta = {d[2]:.9g} rad "
+              f"({d[2] * 57.29577951308232:.6g} deg)")
+        print(f"duration = {float(r.duration):.9g} s, converged = {bool(r.converged)}, steps = {int(r.steps)}")
+    return 0 if bool(r.converged) else 3
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="tapjax", description="Impulsive manipulation: exact Coulomb sliding in JAX.")
+    sub = p.add_subparsers(dest="command", required=True)
+    rp = sub.add_parser("reproduce", help="run the thesis experiments, write figures, CSV and index.md")
+    rp.add_argument("names", nargs="*", help="experiments to run (default: all)")
+    rp.add_argument("--quick", action="store_true", help="small grids (seconds instead of minutes)")
+    rp.add_argument("--out", default="results", help="output directory (default: results)")
+    rp.add_argument("--list", action="store_true", help="list the experiments and exit")
+    rp.set_defaults(func=cmd_reproduce)
+    sp = sub.add_parser("slide", help="simulate one slide to rest")
+    sp.add_argument("--shape", choices=SHAPES, default="disk")
+    sp.add_argument("--radius", type=float, default=0.05, help="disk/ring/annulus outer radius [m]")
+    sp.add_argument("--inner-radius", type=float, default=0.02, help="annulus inner radius [m]")
+    sp.add_argument("--width", type=float, default=0.0762, help="rectangle width / square side [m]")
+    sp.add_argument("--height", type=float, default=0.05, help="rectangle height [m]")
+    sp.add_argument("--length", type=float, default=0.1, help="barbell length [m]")
+    sp.add_argument("--mass", type=float, default=0.1, help="total mass [kg]")
+    sp.add_argument("--mu", type=float, default=0.25, help="friction coefficient")
+    sp.add_argument("--g", type=float, default=9.81, help="gravity [m/s^2]")
+    sp.add_argument("--torque-scale", type=float, default=1.0, help="friction torque scaling factor")
+    sp.add_argument("--twist", type=float, nargs=3, metavar=("VX", "VY", "OMEGA"), required=True,
+                    help="initial velocity [m/s] and spin [rad/s]")
+    sp.add_argument("--theta", type=float, default=0.0, help="initial orientation [rad]")
+    sp.add_argument("--json", action="store_true", help="print JSON")
+    sp.set_defaults(func=cmd_slide)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    if getattr(args, "list", False):
+        for name, mod in _load_experiments().items():
+            print(f"{name}: thesis {getattr(mod, 'THESIS', '')}")
+        return 0
+    try:
+        return args.func(args)
+    except ValueError as exc:  # invalid physical parameters: a message, not a traceback
+        print(f"tapjax {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
