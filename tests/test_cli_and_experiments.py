@@ -1,0 +1,56 @@
+"""The command line and the experiments in --quick mode (numbers checked against the
+thesis statements they reproduce, not against earlier output)."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tapjax import cli
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_slide_json(capsys):
+    rc = cli.main(["slide", "--shape", "disk", "--radius", "0.05", "--mass", "0.1", "--mu", "0.25",
+                   "--twist", "1", "0", "0", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["converged"]
+    assert out["displacement"]["dx_m"] == pytest.approx(1 / (2 * 0.25 * 9.81), rel=1e-12)
+
+
+def test_slide_bad_values_give_a_message_not_a_traceback(capsys):
+    rc = cli.main(["slide", "--mu", "-1", "--twist", "1", "0", "0"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "mu must be >= 0" in err and "Traceback" not in err
+
+
+def test_bad_flags_exit_with_usage():
+    p = subprocess.run([sys.executable, "-m", "tapjax.cli", "slide", "--twist", "1"], capture_output=True, text=True)
+    assert p.returncode == 2 and "usage" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_reproduce_quick_writes_index_and_matches_thesis(tmp_path):
+    rc = cli.main(["reproduce", "--quick", "--out", str(tmp_path)])
+    assert rc == 0
+    index = (tmp_path / "index.md").read_text()
+    for name in ["disk-displacement-functions", "barbell-displacement-functions", "square-equivalent-disk"]:
+        assert name in index
+        assert any((tmp_path / name).glob("*.csv")) and any((tmp_path / name).glob("*.png"))
+    assert "R = 43.73 mm" in index  # Eq. 6.1 gives the thesis's 43.7 mm
+    sys.path.insert(0, str(ROOT / "experiments"))
+    import square_equivalent_disk as sq
+
+    assert sq.equivalent_radius(0.0762) == pytest.approx(0.0437, abs=5e-5)
+    # the torque of the equivalent disk in pure spin equals the square's by construction
+    import tapjax as tj
+    import jax.numpy as jnp
+
+    s = tj.Surface(0.21)
+    t_sq = tj.friction_wrench(tj.rectangle(0.0762, 0.0762, 0.2), s, jnp.array([0.0, 0.0, 1.0]))[2]
+    t_dk = tj.friction_wrench(tj.disk(sq.equivalent_radius(0.0762), 0.2), s, jnp.array([0.0, 0.0, 1.0]))[2]
+    assert float(t_sq) == pytest.approx(float(t_dk), rel=1e-12)
+    assert math.isfinite(float(t_sq))
