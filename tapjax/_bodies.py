@@ -60,7 +60,8 @@ def _concrete(x):
         return None
 
 
-def _positive_scalar(name, value):
+def _positive_scalar(name, value, allow_zero=False):
+    """A float scalar leaf, checked finite and > 0 (>= 0 with ``allow_zero``) when concrete."""
     arr = jnp.asarray(value)
     if arr.ndim != 0:
         raise ValueError(f"{name} must be a scalar, got an array of shape {arr.shape}")
@@ -70,8 +71,24 @@ def _positive_scalar(name, value):
     if c is not None:
         if not np.isfinite(c):
             raise ValueError(f"{name} must be finite, got {float(c)}")
-        if c <= 0:
-            raise ValueError(f"{name} must be > 0, got {float(c)}")
+        if c < 0 or (c == 0 and not allow_zero):
+            raise ValueError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {float(c)}")
+    return arr
+
+
+def _per_point(name, value, n, allow_zero):
+    """A float (n,) array matching the points, checked finite and positive when concrete."""
+    arr = jnp.asarray(value)
+    if not jnp.issubdtype(arr.dtype, jnp.floating):
+        arr = arr.astype(jnp.result_type(float))
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},) to match points, got {arr.shape}")
+    c = _concrete(arr)
+    if c is not None:
+        if not np.all(np.isfinite(c)):
+            raise ValueError(f"{name} must be finite")
+        if np.any(c < 0) or (not allow_zero and np.any(c == 0)) or np.sum(c) <= 0:
+            raise ValueError(f"{name} must all be {'>= 0 with a positive sum' if allow_zero else '> 0'}")
     return arr
 
 
@@ -336,17 +353,7 @@ def points(points, masses) -> Points:
     (a single point has no rotational inertia).
     """
     p = _points_array("points", points)
-    m = jnp.asarray(masses)
-    if not jnp.issubdtype(m.dtype, jnp.floating):
-        m = m.astype(jnp.result_type(float))
-    if m.shape != (p.shape[0],):
-        raise ValueError(f"masses must have shape ({p.shape[0]},) to match points, got {m.shape}")
-    cm = _concrete(m)
-    if cm is not None:
-        if not np.all(np.isfinite(cm)):
-            raise ValueError("masses must be finite")
-        if np.any(cm <= 0):
-            raise ValueError("masses must all be > 0")
+    m = _per_point("masses", masses, p.shape[0], allow_zero=False)
     com = jnp.sum(p * m[:, None], axis=0) / jnp.sum(m)
     p = p - com
     cp = _concrete(p)
@@ -377,17 +384,7 @@ def pressure_map(points, weights, mass, inertia) -> PressureMap:
     1e-6 of the support's extent from the origin raises ``ValueError``.
     """
     p = _points_array("points", points)
-    w = jnp.asarray(weights)
-    if not jnp.issubdtype(w.dtype, jnp.floating):
-        w = w.astype(jnp.result_type(float))
-    if w.shape != (p.shape[0],):
-        raise ValueError(f"weights must have shape ({p.shape[0]},) to match points, got {w.shape}")
-    cw = _concrete(w)
-    if cw is not None:
-        if not np.all(np.isfinite(cw)):
-            raise ValueError("weights must be finite")
-        if np.any(cw < 0) or np.sum(cw) <= 0:
-            raise ValueError("weights must be >= 0 with a positive sum")
+    w = _per_point("weights", weights, p.shape[0], allow_zero=True)
     w = w / jnp.sum(w)
     cp, cw = _concrete(p), _concrete(w)
     if cp is not None and cw is not None:

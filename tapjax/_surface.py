@@ -5,28 +5,10 @@ from __future__ import annotations
 import dataclasses
 
 import jax
-import jax.numpy as jnp
-import numpy as np
 
-from ._bodies import _concrete
+from ._bodies import _positive_scalar as _leaf
 
 __all__ = ["Surface"]
-
-
-def _leaf(name, value, *, allow_zero):
-    arr = jnp.asarray(value)
-    if arr.ndim != 0:
-        raise ValueError(f"{name} must be a scalar, got an array of shape {arr.shape}")
-    if not jnp.issubdtype(arr.dtype, jnp.floating):
-        arr = arr.astype(jnp.result_type(float))
-    c = _concrete(arr)
-    if c is not None:
-        if not np.isfinite(c):
-            raise ValueError(f"{name} must be finite, got {float(c)}")
-        if c < 0 or (c == 0 and not allow_zero):
-            rel = ">= 0" if allow_zero else "> 0"
-            raise ValueError(f"{name} must be {rel}, got {float(c)}")
-    return arr
 
 
 @dataclasses.dataclass(frozen=True, init=False)

@@ -152,3 +152,26 @@ def test_bad_twist_and_body():
         tj.friction_wrench(tj.disk(0.1, 1.0), S, [1.0, 0.0])
     with pytest.raises(TypeError, match="body"):
         tj.friction_wrench("disk", S, [1.0, 0.0, 0.0])
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_BODIES = [tj.disk(0.05, 0.1), tj.ring(0.05, 0.1), tj.annulus(0.02, 0.05, 0.1), tj.rectangle(0.06, 0.03, 0.1),
+           tj.barbell(0.1, 0.1)]
+_W = jax.jit(lambda b, tw, th: tj.friction_wrench(b, tj.Surface(MU, G, 1.0), tw, th), static_argnums=())
+
+
+@settings(max_examples=60, deadline=None)
+@given(i=st.integers(0, len(_BODIES) - 1), vx=st.floats(-3, 3), vy=st.floats(-3, 3), w=st.floats(-80, 80),
+       th=st.floats(-4, 4))
+def test_friction_is_bounded_and_dissipative(i, vx, vy, w, th):
+    body = _BODIES[i]
+    tw = jnp.array([vx, vy, w])
+    f = np.asarray(_W(body, tw, th))
+    mug = MU * G * float(body.mass)
+    assert np.hypot(f[0], f[1]) <= mug * (1 + 1e-12)
+    # power of friction = -mu g int |u| dm <= 0, and |tau| <= mu g int |r| dm
+    power = f[0] * vx + f[1] * vy + f[2] * w
+    assert power <= 1e-12 * mug * (abs(vx) + abs(vy) + abs(w) * 0.05)
+    assert abs(f[2]) <= MU * G * float(body.mass) * float(body.extent) * (1 + 1e-12)
