@@ -16,14 +16,17 @@ them with :func:`tapjax.slide`.
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 
-from ._bodies import AXISYMMETRIC
+from ._bodies import AXISYMMETRIC, radius_of_gyration
 from ._friction import axisymmetric_profile
-from ._sliding import slide
+from ._math import safe_norm, safe_unit
+from ._sliding import DEFAULT_MAX_STEPS, DEFAULT_S_MAX, _slide_raw, slide
 
-__all__ = ["eigendirection", "displacement_ratio", "balance"]
+__all__ = ["eigendirection", "displacement_ratio", "balance", "AxisymmetricTable", "axisymmetric_table", "table_slide"]
 
 
 def _check_axisymmetric(body):
@@ -87,3 +90,121 @@ def displacement_ratio(body, surface, omega_over_v, **slide_kwargs):
     twist = jnp.stack([jnp.ones_like(w), jnp.zeros_like(w), w])
     d = slide(body, surface, twist, **slide_kwargs).displacement
     return d[0] / d[2]
+
+
+# ------------------------------------------------------------------ table fast path
+#
+# By trajectory scaling (section 2.1.6) an axisymmetric slide from the twist
+# (v, omega) with r = sqrt(v^2 + k^2 omega^2) and psi = atan2(k |omega|, v) moves
+#
+#     x_f = r^2 X(psi),   theta_f = sign(omega) r^2 Theta(psi),   t_f = r T(psi),
+#
+# with X, Theta, T functions of one variable on [0, pi/2] for a given body and surface.
+# The table holds their values and psi-derivatives at nodes clustered towards both ends (each node a
+# direct slide at tight tolerance, its derivative by forward-mode differentiation of
+# the same integration), and a batch of slides becomes a cubic Hermite lookup.
+
+TABLE_NODES = 129
+TABLE_RTOL = 1e-12
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class AxisymmetricTable:
+    """``X, Theta, T`` and their derivatives at ``psi_j = j (pi/2) / (nodes - 1)``."""
+
+    values: jax.Array  # (nodes, 3)
+    slopes: jax.Array  # (nodes, 3)
+    k: jax.Array  # radius of gyration
+    converged: jax.Array  # every node slide converged
+
+
+def axisymmetric_table(body, surface, nodes: int = TABLE_NODES, rtol: float = TABLE_RTOL) -> AxisymmetricTable:
+    """Build the one-variable displacement table of an axisymmetric body on a surface.
+
+    Cost: ``nodes`` direct slides and their forward-mode derivatives, vectorised.  The
+    table is a pytree and can be reused for any number of twists (:func:`table_slide`).
+    Forward-mode differentiable with respect to the body and surface leaves.
+    """
+    _check_axisymmetric(body)
+    dtype = jnp.result_type(float)
+    k = radius_of_gyration(body).astype(dtype)
+    psi = _node_psi(jnp.linspace(0.0, 1.0, nodes, dtype=dtype))
+
+    def node(p):
+        twist = jnp.stack([jnp.cos(p), jnp.zeros_like(p), jnp.sin(p) / k])
+        disp, dur, ok, _ = _slide_raw(body, surface, twist, jnp.zeros((), dtype), float(rtol), DEFAULT_MAX_STEPS,
+                                      DEFAULT_S_MAX)
+        return jnp.stack([disp[0], disp[2], dur]), ok
+
+    def with_slope(p):
+        (vals, ok), (dvals, _) = jax.jvp(node, (p,), (jnp.ones_like(p),))
+        return vals, dvals, ok
+
+    vals, slopes, ok = jax.vmap(with_slope)(psi)
+    # At the invariant directions psi = 0 (pure translation) and pi/2 (pure spin) the
+    # adaptive steps are taken for a constant direction and do not resolve the tangent
+    # dynamics, so the slopes there come from the linear ODEs the table functions obey,
+    #   h X' = 2 p X - cos(psi),  h Theta' = 2 p Theta - sin(psi)/k,  h T' = p T - 1,
+    # differentiated once at the fixed point where h = 0.
+    end = jnp.array([0.0, jnp.pi / 2], dtype)
+    p_f, dp_f, dh_f = jax.vmap(lambda q: _reduced_rates(body, surface, k, q))(end)
+    v_f = vals[jnp.array([0, -1])]
+    s_f, c_f = jnp.sin(end), jnp.cos(end)
+    dx = (2 * dp_f * v_f[:, 0] + s_f) / (dh_f - 2 * p_f)
+    dth = (2 * dp_f * v_f[:, 1] - c_f / k) / (dh_f - 2 * p_f)
+    dt = dp_f * v_f[:, 2] / (dh_f - p_f)
+    ends = jnp.stack([dx, dth, dt], axis=1)
+    slopes = slopes.at[0].set(ends[0]).at[-1].set(ends[1])
+    return AxisymmetricTable(vals, slopes, k, jnp.all(ok))
+
+
+def _reduced_rates(body, surface, k, psi):
+    """``p(psi)``, ``p'(psi)``, ``h'(psi)`` of the reduced flow ``d psi/ds = h/p`` in the
+    energy plane ``(v, k omega) = r (cos psi, sin psi)``."""
+
+    def ph(q):
+        f, t_len = axisymmetric_profile(body, jnp.cos(q), jnp.sin(q) / k)
+        mug = surface.mu * surface.g
+        a = mug * f
+        b = k * mug * surface.torque_scale * body.mass * t_len / body.inertia
+        return jnp.stack([a * jnp.cos(q) + b * jnp.sin(q), a * jnp.sin(q) - b * jnp.cos(q)])
+
+    val, der = jax.jvp(ph, (psi,), (jnp.ones_like(psi),))
+    return val[0], der[0], der[1]
+
+
+def _node_psi(u):
+    """Nodes clustered at both invariant directions: ``psi = (pi/4)(1 - cos(pi u))``."""
+    return 0.25 * jnp.pi * (1.0 - jnp.cos(jnp.pi * u))
+
+
+def table_slide(table: AxisymmetricTable, twist):
+    """``(displacement (3,), duration)`` of one slide by lookup in ``table``.
+
+    Cubic Hermite interpolation in ``u`` (``psi = (pi/4)(1 - cos(pi u))``), where the
+    table functions are smooth up to the invariant directions.
+    """
+    n = table.values.shape[0]
+    du = 1.0 / (n - 1)
+    v = twist[:2]
+    speed = safe_norm(v)
+    spin = twist[2]
+    kw = table.k * jnp.abs(spin)
+    r = safe_norm(jnp.stack([speed, kw]))
+    psi = jnp.arctan2(kw, speed)
+    u = jnp.arccos(jnp.clip(1.0 - 4.0 * psi / jnp.pi, -1.0, 1.0)) / jnp.pi
+    j = jnp.clip(jnp.floor(u / du).astype(jnp.int32), 0, n - 2)
+    x = (u - j * du) / du
+    h00 = (1 + 2 * x) * (1 - x) ** 2
+    h10 = x * (1 - x) ** 2
+    h01 = x * x * (3 - 2 * x)
+    h11 = x * x * (x - 1)
+    uj = j * du
+    dpsi_du0 = 0.25 * jnp.pi * jnp.pi * jnp.sin(jnp.pi * uj)
+    dpsi_du1 = 0.25 * jnp.pi * jnp.pi * jnp.sin(jnp.pi * (uj + du))
+    val = (h00 * table.values[j] + h10 * du * dpsi_du0 * table.slopes[j] + h01 * table.values[j + 1]
+           + h11 * du * dpsi_du1 * table.slopes[j + 1])
+    xy = r * r * val[0] * safe_unit(v)
+    theta = jnp.sign(spin) * r * r * val[1]
+    return jnp.concatenate([xy, theta[None]]), r * val[2]
