@@ -109,6 +109,16 @@ def main():
     tw = random_twists(a.n)
     f_tap = tapjax_batch(surface, body)
     t_tap = timed(f_tap, tw)
+    # the axisymmetric table fast path: slide() on the whole batch (table built inside)
+    f_tab = lambda t: tj.slide(body, surface, t, method="table").displacement  # noqa: E731
+    t_tab = timed(f_tab, tw)
+    tw_big = random_twists(10 * a.n, seed=1)
+    t_tab_big = timed(f_tab, tw_big, repeat=1)
+    tab_err_tw = tw[:500]
+    d_ref = np.asarray(jax.jit(jax.vmap(lambda t: tj.slide(body, surface, t, rtol=1e-13).displacement))(tab_err_tw))
+    d_tab = np.asarray(f_tab(tab_err_tw))
+    tab_err = max(np.max(np.hypot(*(d_tab[:, :2] - d_ref[:, :2]).T) / np.hypot(*d_ref[:, :2].T)),
+                  np.max(np.abs(d_tab[:, 2] - d_ref[:, 2]) / np.abs(d_ref[:, 2])))
     f_dfx = diffrax_batch()
     twb = tw[: a.n_baseline]
     t_dfx = timed(f_dfx, twb, repeat=1)
@@ -126,7 +136,11 @@ def main():
     print(f"device: {jax.devices()[0].platform}, float64")
     print(f"tapjax  jit(vmap) slide:   {a.n:6d} disk slides in {t_tap:8.3f} s -> {rate_tap:10.1f} slides/s")
     print(f"diffrax Tsit5+Event+512pt: {a.n_baseline:6d} disk slides in {t_dfx:8.3f} s -> {rate_dfx:10.1f} slides/s")
-    print(f"throughput ratio tapjax / diffrax = {rate_tap / rate_dfx:.1f}x")
+    print(f"tapjax  slide(batch, method='table'): {a.n:6d} slides in {t_tab:8.3f} s -> {a.n / t_tab:10.1f} slides/s "
+          f"(table built in the call); {10 * a.n} slides in {t_tab_big:.3f} s -> {10 * a.n / t_tab_big:.1f} slides/s")
+    print(f"throughput ratio tapjax direct / diffrax = {rate_tap / rate_dfx:.1f}x; table {a.n} / diffrax = "
+          f"{a.n / t_tab / rate_dfx:.1f}x; table {10 * a.n} / diffrax = {10 * a.n / t_tab_big / rate_dfx:.1f}x")
+    print(f"table path max rel. error vs tight direct solve (500 random twists): {tab_err:.1e}")
     print(f"closed-form error (max rel.): tapjax {err_tap:.1e}, diffrax {err_dfx:.1e}")
     print(f"random twists, max rel. error vs tight solve: tapjax {rel(np.asarray(f_tap(twb))):.1e}, "
           f"diffrax {rel(np.asarray(f_dfx(twb))):.1e}")

@@ -15,6 +15,9 @@ turns it on.
 """
 
 from ._axisymmetric import (
+    AxisymmetricTable as AxisymmetricTable,
+    axisymmetric_table as axisymmetric_table,
+    table_slide as table_slide,
     balance as balance,
     displacement_ratio as displacement_ratio,
     eigendirection as eigendirection,

@@ -20,8 +20,9 @@ import dataclasses
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
-from ._bodies import AXISYMMETRIC, radius_of_gyration
+from ._bodies import AXISYMMETRIC, Annulus, Disk, Ring, radius_of_gyration
 from ._friction import axisymmetric_profile
 from ._math import safe_norm, safe_unit
 from ._sliding import DEFAULT_MAX_STEPS, DEFAULT_S_MAX, _slide_raw, slide
@@ -100,36 +101,95 @@ def displacement_ratio(body, surface, omega_over_v, **slide_kwargs):
 #     x_f = r^2 X(psi),   theta_f = sign(omega) r^2 Theta(psi),   t_f = r T(psi),
 #
 # with X, Theta, T functions of one variable on [0, pi/2] for a given body and surface.
-# The table holds their values and psi-derivatives at nodes clustered towards both ends (each node a
+# The table holds their values and psi-derivatives at equally spaced nodes in segments (each node a
 # direct slide at tight tolerance, its derivative by forward-mode differentiation of
 # the same integration), and a batch of slides becomes a cubic Hermite lookup.
 
-TABLE_NODES = 129
+TABLE_NODES = 97  # per segment
 TABLE_RTOL = 1e-12
 
 
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
 class AxisymmetricTable:
-    """``X, Theta, T`` and their derivatives at ``psi_j = j (pi/2) / (nodes - 1)``."""
+    """``X, Theta, T`` and their ``psi``-derivatives on segments of ``[0, pi/2]``.
 
-    values: jax.Array  # (nodes, 3)
-    slopes: jax.Array  # (nodes, 3)
+    The segments end at the invariant directions and at the directions where the
+    instantaneous centre starts on a rim (``tan psi = k / R_rim``), where the loads'
+    derivative is log-singular and the table functions are not smooth; inside each
+    segment the nodes are graded quadratically towards rim ends.
+    """
+
+    breaks: jax.Array  # (S + 1,)
+    values: jax.Array  # (S, nodes, 3)
+    slopes: jax.Array  # (S, nodes, 3)
     k: jax.Array  # radius of gyration
     converged: jax.Array  # every node slide converged
+
+
+def _segment_kinds(n_seg):
+    """Node grading per segment: 0 towards its right end (a rim), 1 towards its left
+    end, 2 towards both.  The invariant directions psi = 0, pi/2 are regular ends."""
+    if n_seg == 1:
+        return np.array([3])
+    return np.array([0] + [2] * (n_seg - 2) + [1])
+
+
+def _grade(kind, u):
+    """``(g(u), g'(u))`` mapping equally spaced ``u`` to node fractions in a segment:
+    quadratic grading towards a rim end (``(psi - psi_rim) ~ u^2``), linear elsewhere."""
+    right = (1.0 - (1.0 - u) ** 2, 2.0 * (1.0 - u))
+    left = (u * u, 2.0 * u)
+    both = (0.5 * (1.0 - jnp.cos(jnp.pi * u)), 0.5 * jnp.pi * jnp.sin(jnp.pi * u))
+    g = jnp.select([kind == 0, kind == 1, kind == 2], [right[0], left[0], both[0]], u)
+    dg = jnp.select([kind == 0, kind == 1, kind == 2], [right[1], left[1], both[1]], jnp.ones_like(u))
+    return g, dg
+
+
+def _ungrade(kind, g):
+    right = 1.0 - jnp.sqrt(jnp.clip(1.0 - g, 0.0, 1.0))
+    left = jnp.sqrt(jnp.clip(g, 0.0, 1.0))
+    both = jnp.arccos(jnp.clip(1.0 - 2.0 * g, -1.0, 1.0)) / jnp.pi
+    return jnp.select([kind == 0, kind == 1, kind == 2], [right, left, both], g)
+
+
+def table_eligible(body) -> bool:
+    """Disks and annuli are tabulated; rings are not (see :func:`axisymmetric_table`)."""
+    return isinstance(body, (Disk, Annulus))
+
+
+def _rim_radii(body):
+    if isinstance(body, Annulus):
+        return [body.outer_radius, body.inner_radius]
+    return [body.extent]
 
 
 def axisymmetric_table(body, surface, nodes: int = TABLE_NODES, rtol: float = TABLE_RTOL) -> AxisymmetricTable:
     """Build the one-variable displacement table of an axisymmetric body on a surface.
 
-    Cost: ``nodes`` direct slides and their forward-mode derivatives, vectorised.  The
-    table is a pytree and can be reused for any number of twists (:func:`table_slide`).
-    Forward-mode differentiable with respect to the body and surface leaves.
+    Cost: ``nodes`` direct slides per segment (two segments for a disk, three for an
+    annulus) and their forward-mode derivatives, vectorised.  The table is a pytree and
+    serves any number of twists (:func:`table_slide`).  Forward-mode differentiable with
+    respect to the body and surface leaves.  Rings are not tabulated: their slides end
+    with the instantaneous centre on the ring itself, where the table functions are
+    not smooth; :func:`tapjax.slide` integrates them directly.
     """
     _check_axisymmetric(body)
+    if isinstance(body, Ring):
+        raise TypeError("rings are integrated directly (their eigendirection lies on the rim)")
     dtype = jnp.result_type(float)
     k = radius_of_gyration(body).astype(dtype)
-    psi = _node_psi(jnp.linspace(0.0, 1.0, nodes, dtype=dtype))
+    rims = [jnp.arctan(k / r) for r in _rim_radii(body)]
+    breaks = jnp.stack([jnp.zeros((), dtype)] + sorted_rims(rims) + [jnp.asarray(jnp.pi / 2, dtype)])
+    u = jnp.linspace(0.0, 1.0, nodes, dtype=dtype)
+    lo, hi = breaks[:-1, None], breaks[1:, None]
+    kinds = jnp.asarray(_segment_kinds(len(rims) + 1))
+    psi = lo + (hi - lo) * jax.vmap(lambda kd: _grade(kd, u)[0])(kinds)
+    # a slide started with the ICR exactly on a rim samples the log-singular derivative of
+    # the loads at its first stage, which spoils the forward-mode slope there; the rim
+    # nodes sit 1e-9 rad inside their segments instead (the functions are C^1 there)
+    nudge = jnp.zeros_like(psi).at[1:, 0].set(1e-9).at[:-1, -1].set(-1e-9)
+    psi = psi + nudge
 
     def node(p):
         twist = jnp.stack([jnp.cos(p), jnp.zeros_like(p), jnp.sin(p) / k])
@@ -141,7 +201,7 @@ def axisymmetric_table(body, surface, nodes: int = TABLE_NODES, rtol: float = TA
         (vals, ok), (dvals, _) = jax.jvp(node, (p,), (jnp.ones_like(p),))
         return vals, dvals, ok
 
-    vals, slopes, ok = jax.vmap(with_slope)(psi)
+    vals, slopes, ok = jax.vmap(jax.vmap(with_slope))(psi)
     # At the invariant directions psi = 0 (pure translation) and pi/2 (pure spin) the
     # adaptive steps are taken for a constant direction and do not resolve the tangent
     # dynamics, so the slopes there come from the linear ODEs the table functions obey,
@@ -149,14 +209,37 @@ def axisymmetric_table(body, surface, nodes: int = TABLE_NODES, rtol: float = TA
     # differentiated once at the fixed point where h = 0.
     end = jnp.array([0.0, jnp.pi / 2], dtype)
     p_f, dp_f, dh_f = jax.vmap(lambda q: _reduced_rates(body, surface, k, q))(end)
-    v_f = vals[jnp.array([0, -1])]
+    v_f = jnp.stack([vals[0, 0], vals[-1, -1]])
     s_f, c_f = jnp.sin(end), jnp.cos(end)
     dx = (2 * dp_f * v_f[:, 0] + s_f) / (dh_f - 2 * p_f)
     dth = (2 * dp_f * v_f[:, 1] - c_f / k) / (dh_f - 2 * p_f)
     dt = dp_f * v_f[:, 2] / (dh_f - p_f)
     ends = jnp.stack([dx, dth, dt], axis=1)
-    slopes = slopes.at[0].set(ends[0]).at[-1].set(ends[1])
-    return AxisymmetricTable(vals, slopes, k, jnp.all(ok))
+    # Away from the fixed points of the reduced flow the same ODEs give the slopes from
+    # the node values alone, more accurately than forward mode near the unstable
+    # invariant directions (where the adaptive steps ignore the tangent dynamics).
+    pv, hv = jax.vmap(jax.vmap(lambda q: _reduced_ph(body, surface, k, q)))(psi)
+    hs = jnp.where(hv != 0, hv, 1.0)
+    ode = jnp.stack([(2 * pv * vals[..., 0] - jnp.cos(psi)) / hs,
+                     (2 * pv * vals[..., 1] - jnp.sin(psi) / k) / hs,
+                     (pv * vals[..., 2] - 1.0) / hs], axis=-1)
+    use_ode = (jnp.abs(hv) > 0.05 * pv)[..., None]
+    slopes = jnp.where(use_ode, ode, slopes)
+    slopes = slopes.at[0, 0].set(ends[0]).at[-1, -1].set(ends[1])
+    return AxisymmetricTable(breaks, vals, slopes, k, jnp.all(ok))
+
+
+def sorted_rims(rims):
+    """Rim directions in increasing order (larger radius -> smaller psi)."""
+    return list(rims)
+
+
+def _reduced_ph(body, surface, k, q):
+    f, t_len = axisymmetric_profile(body, jnp.cos(q), jnp.sin(q) / k)
+    mug = surface.mu * surface.g
+    a = mug * f
+    b = k * mug * surface.torque_scale * body.mass * t_len / body.inertia
+    return a * jnp.cos(q) + b * jnp.sin(q), a * jnp.sin(q) - b * jnp.cos(q)
 
 
 def _reduced_rates(body, surface, k, psi):
@@ -164,28 +247,21 @@ def _reduced_rates(body, surface, k, psi):
     energy plane ``(v, k omega) = r (cos psi, sin psi)``."""
 
     def ph(q):
-        f, t_len = axisymmetric_profile(body, jnp.cos(q), jnp.sin(q) / k)
-        mug = surface.mu * surface.g
-        a = mug * f
-        b = k * mug * surface.torque_scale * body.mass * t_len / body.inertia
-        return jnp.stack([a * jnp.cos(q) + b * jnp.sin(q), a * jnp.sin(q) - b * jnp.cos(q)])
+        return jnp.stack(_reduced_ph(body, surface, k, q))
 
     val, der = jax.jvp(ph, (psi,), (jnp.ones_like(psi),))
     return val[0], der[0], der[1]
 
 
-def _node_psi(u):
-    """Nodes clustered at both invariant directions: ``psi = (pi/4)(1 - cos(pi u))``."""
-    return 0.25 * jnp.pi * (1.0 - jnp.cos(jnp.pi * u))
-
-
 def table_slide(table: AxisymmetricTable, twist):
     """``(displacement (3,), duration)`` of one slide by lookup in ``table``.
 
-    Cubic Hermite interpolation in ``u`` (``psi = (pi/4)(1 - cos(pi u))``), where the
-    table functions are smooth up to the invariant directions.
+    Cubic Hermite interpolation in the node coordinate of the segment that holds
+    ``psi = atan2(k |omega|, |v|)``; the grading is linear at the invariant directions
+    (so ``Theta ~ C psi`` near pure translation keeps its relative accuracy) and
+    quadratic towards the rims.
     """
-    n = table.values.shape[0]
+    n_seg, n = table.values.shape[:2]
     du = 1.0 / (n - 1)
     v = twist[:2]
     speed = safe_norm(v)
@@ -193,18 +269,21 @@ def table_slide(table: AxisymmetricTable, twist):
     kw = table.k * jnp.abs(spin)
     r = safe_norm(jnp.stack([speed, kw]))
     psi = jnp.arctan2(kw, speed)
-    u = jnp.arccos(jnp.clip(1.0 - 4.0 * psi / jnp.pi, -1.0, 1.0)) / jnp.pi
+    seg = jnp.clip(jnp.sum(psi >= table.breaks[1:-1]), 0, n_seg - 1)
+    a, b = table.breaks[seg], table.breaks[seg + 1]
+    width = b - a
+    kind = jnp.asarray(_segment_kinds(n_seg))[seg]
+    u = _ungrade(kind, jnp.clip((psi - a) / width, 0.0, 1.0))
     j = jnp.clip(jnp.floor(u / du).astype(jnp.int32), 0, n - 2)
     x = (u - j * du) / du
     h00 = (1 + 2 * x) * (1 - x) ** 2
     h10 = x * (1 - x) ** 2
     h01 = x * x * (3 - 2 * x)
     h11 = x * x * (x - 1)
-    uj = j * du
-    dpsi_du0 = 0.25 * jnp.pi * jnp.pi * jnp.sin(jnp.pi * uj)
-    dpsi_du1 = 0.25 * jnp.pi * jnp.pi * jnp.sin(jnp.pi * (uj + du))
-    val = (h00 * table.values[j] + h10 * du * dpsi_du0 * table.slopes[j] + h01 * table.values[j + 1]
-           + h11 * du * dpsi_du1 * table.slopes[j + 1])
+    d0 = width * _grade(kind, j * du)[1]
+    d1 = width * _grade(kind, (j + 1) * du)[1]
+    vals, slopes = table.values[seg], table.slopes[seg]
+    val = h00 * vals[j] + h10 * du * d0 * slopes[j] + h01 * vals[j + 1] + h11 * du * d1 * slopes[j + 1]
     xy = r * r * val[0] * safe_unit(v)
     theta = jnp.sign(spin) * r * r * val[1]
     return jnp.concatenate([xy, theta[None]]), r * val[2]

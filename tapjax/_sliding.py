@@ -85,7 +85,7 @@ class SlideResult:
     duration : time to come to rest [s].
     converged : True when the integration reached rest within ``max_steps`` with
         positive dissipation throughout and finite values.
-    steps : number of accepted integration steps.
+    steps : number of accepted integration steps (0 for a table lookup).
     """
 
     displacement: jax.Array
@@ -375,7 +375,10 @@ def _differentiable_slide(rtol, max_steps, s_max):
     return core
 
 
-def slide(body, surface, twist0, theta0=0.0, *, rtol: float = DEFAULT_RTOL,
+TABLE_MIN_BATCH = 2048
+
+
+def slide(body, surface, twist0, theta0=0.0, *, method: str = "direct", rtol: float = DEFAULT_RTOL,
           max_steps: int = DEFAULT_MAX_STEPS, s_max: float = DEFAULT_S_MAX) -> SlideResult:
     """Slide a body from ``twist0`` to rest.
 
@@ -384,8 +387,16 @@ def slide(body, surface, twist0, theta0=0.0, *, rtol: float = DEFAULT_RTOL,
     body : any tapjax body.
     surface : :class:`Surface`.
     twist0 : ``(vx, vy, omega)`` initial world-frame velocity of the centre of mass
-        [m/s] and spin [rad/s].
-    theta0 : initial orientation [rad].
+        [m/s] and spin [rad/s]; or a batch of shape ``(N, 3)``.
+    theta0 : initial orientation [rad] (scalar, or ``(N,)`` for a batch).
+    method : ``"direct"`` (default) integrates every slide (about 1e-9 relative);
+        ``"table"`` (disks and annuli, batches only) builds the one-variable displacement
+        table of the body on this surface once (:func:`tapjax.axisymmetric_table`, about
+        200 direct slides) and looks every twist up in it (measured worst case 2.5e-7
+        relative, typically 1e-8); ``"auto"`` uses the table for batches of at least 2048
+        twists of a disk or annulus and integrates otherwise.  Under a
+        user's ``jax.vmap`` each call is a single slide and is integrated directly; pass
+        the batch itself to get the table.
     rtol : local error tolerance of the adaptive Dormand-Prince 5(4) integrator
         (relative to the distance ``r0^2 / p0`` and time ``r0 / p0`` scales of the
         slide).  The default gives about 1e-9 relative displacement accuracy.
@@ -417,11 +428,50 @@ def slide(body, surface, twist0, theta0=0.0, *, rtol: float = DEFAULT_RTOL,
     (0.203873598, True)
     """
     check_body(body)
+    if method not in ("auto", "direct", "table"):
+        raise ValueError(f"method must be 'auto', 'direct' or 'table', got {method!r}")
+    arr = jnp.asarray(twist0)
+    if arr.ndim == 2:
+        return _slide_batch(body, surface, arr, theta0, method, float(rtol), int(max_steps), float(s_max))
+    if method == "table":
+        raise ValueError("method='table' needs a batch of twists of shape (N, 3)")
     twist0 = check_twist(twist0, "twist0")
     theta0 = jnp.asarray(theta0, dtype=twist0.dtype)
     if theta0.shape != ():
         raise ValueError(f"theta0 must be a scalar, got shape {theta0.shape}")
     return _slide_jit(body, surface, twist0, theta0, float(rtol), int(max_steps), float(s_max))
+
+
+def _slide_batch(body, surface, twists, theta0, method, rtol, max_steps, s_max):
+    from ._axisymmetric import table_eligible
+
+    if twists.shape[-1] != 3:
+        raise ValueError(f"twist0 must have shape (N, 3) for a batch, got {twists.shape}")
+    if not jnp.issubdtype(twists.dtype, jnp.floating):
+        twists = twists.astype(jnp.result_type(float))
+    n = twists.shape[0]
+    theta0 = jnp.broadcast_to(jnp.asarray(theta0, twists.dtype), (n,))
+    eligible = table_eligible(body)
+    if method == "table" and not eligible:
+        raise ValueError(f"method='table' is available for disks and annuli, not {type(body).__name__}")
+    if method == "table" or (method == "auto" and eligible and n >= TABLE_MIN_BATCH):
+        return _table_batch_jit(body, surface, twists)
+    return _direct_batch_jit(body, surface, twists, theta0, rtol, max_steps, s_max)
+
+
+@functools.partial(jax.jit, static_argnums=(4, 5, 6))
+def _direct_batch_jit(body, surface, twists, theta0, rtol, max_steps, s_max):
+    return jax.vmap(lambda t, th: _slide_jit(body, surface, t, th, rtol, max_steps, s_max))(twists, theta0)
+
+
+@jax.jit
+def _table_batch_jit(body, surface, twists):
+    from ._axisymmetric import axisymmetric_table, table_slide
+
+    table = axisymmetric_table(body, surface)
+    disp, dur = jax.vmap(table_slide, in_axes=(None, 0))(table, twists)
+    ok = table.converged & (surface.mu > 0) & jnp.all(jnp.isfinite(disp), axis=-1) & jnp.isfinite(dur)
+    return SlideResult(disp, dur, ok, jnp.zeros(twists.shape[0], jnp.int32))
 
 
 @functools.partial(jax.jit, static_argnums=(4, 5, 6))
