@@ -119,7 +119,8 @@ def test_ratio_map_is_monotone_and_ends_on_eigendirection():
     d = tj.slide(DISK, S, jnp.array([1.0, 0.0, float(w_star)])).displacement
     assert float(d[0] / d[2]) == pytest.approx(1.0 / float(w_star), rel=1e-8)
     # the literature value for a uniform disk: v/(R omega) -> 0.653 (Farkas et al. 2003)
-    assert 1.0 / (float(w_star) * 0.05) == pytest.approx(0.653, abs=5e-4)
+    q_star = 1.0 / (float(w_star) * 0.05)
+    assert q_star == pytest.approx(0.653, abs=5e-4)
 
 
 @pytest.mark.parametrize("body", [DISK, tj.rectangle(0.07, 0.04, 0.1), tj.barbell(0.1, 0.1)])
