@@ -114,7 +114,8 @@ TABLE_RTOL = 1e-12
 class AxisymmetricTable:
     """``X, Theta, T`` and their ``psi``-derivatives on segments of ``[0, pi/2]``.
 
-    The segments end at the invariant directions and at the directions where the
+    The segments end at the invariant directions, 0.05 rad from them (short uniform end
+    segments resolve the non-integer power laws there) and at the directions where the
     instantaneous centre starts on a rim (``tan psi = k / R_rim``), where the loads'
     derivative is log-singular and the table functions are not smooth; inside each
     segment the nodes are graded quadratically towards rim ends.
@@ -127,12 +128,14 @@ class AxisymmetricTable:
     converged: jax.Array  # every node slide converged
 
 
+_END_SEGMENT = 0.05  # rad: short uniform segments at pure translation and pure spin
+
+
 def _segment_kinds(n_seg):
     """Node grading per segment: 0 towards its right end (a rim), 1 towards its left
-    end, 2 towards both.  The invariant directions psi = 0, pi/2 are regular ends."""
-    if n_seg == 1:
-        return np.array([3])
-    return np.array([0] + [2] * (n_seg - 2) + [1])
+    end, 2 towards both, 3 uniform.  Short uniform end segments resolve the power laws
+    ``psi^beta`` (non-integer ``beta``) at the unstable invariant directions."""
+    return np.array([3, 0] + [2] * (n_seg - 4) + [1, 3])
 
 
 def _grade(kind, u):
@@ -167,8 +170,9 @@ def _rim_radii(body):
 def axisymmetric_table(body, surface, nodes: int = TABLE_NODES, rtol: float = TABLE_RTOL) -> AxisymmetricTable:
     """Build the one-variable displacement table of an axisymmetric body on a surface.
 
-    Cost: ``nodes`` direct slides per segment (two segments for a disk, three for an
-    annulus) and their forward-mode derivatives, vectorised.  The table is a pytree and
+    Cost: ``nodes`` direct slides per segment (four segments for a disk, five for an
+    annulus: short ends at pure translation and pure spin, and a break at each rim)
+    and their forward-mode derivatives, vectorised.  The table is a pytree and
     serves any number of twists (:func:`table_slide`).  Forward-mode differentiable with
     respect to the body and surface leaves.  Rings are not tabulated: their slides end
     with the instantaneous centre on the ring itself, where the table functions are
@@ -179,11 +183,13 @@ def axisymmetric_table(body, surface, nodes: int = TABLE_NODES, rtol: float = TA
         raise TypeError("rings are integrated directly (their eigendirection lies on the rim)")
     dtype = jnp.result_type(float)
     k = radius_of_gyration(body).astype(dtype)
-    rims = [jnp.arctan(k / r) for r in _rim_radii(body)]
-    breaks = jnp.stack([jnp.zeros((), dtype)] + sorted_rims(rims) + [jnp.asarray(jnp.pi / 2, dtype)])
+    d = _END_SEGMENT
+    rims = [jnp.clip(jnp.arctan(k / r), 2 * d, jnp.pi / 2 - 2 * d) for r in _rim_radii(body)]
+    breaks = jnp.stack([jnp.zeros((), dtype), jnp.asarray(d, dtype)] + sorted_rims(rims)
+                       + [jnp.asarray(jnp.pi / 2 - d, dtype), jnp.asarray(jnp.pi / 2, dtype)])
     u = jnp.linspace(0.0, 1.0, nodes, dtype=dtype)
     lo, hi = breaks[:-1, None], breaks[1:, None]
-    kinds = jnp.asarray(_segment_kinds(len(rims) + 1))
+    kinds = jnp.asarray(_segment_kinds(len(rims) + 3))
     psi = lo + (hi - lo) * jax.vmap(lambda kd: _grade(kd, u)[0])(kinds)
     # a slide started with the ICR exactly on a rim samples the log-singular derivative of
     # the loads at its first stage, which spoils the forward-mode slope there; the rim

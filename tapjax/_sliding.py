@@ -378,7 +378,7 @@ def _differentiable_slide(rtol, max_steps, s_max):
 TABLE_MIN_BATCH = 2048
 
 
-def slide(body, surface, twist0, theta0=0.0, *, method: str = "direct", rtol: float = DEFAULT_RTOL,
+def slide(body, surface, twist0, theta0=0.0, *, method: str = "auto", rtol: float = DEFAULT_RTOL,
           max_steps: int = DEFAULT_MAX_STEPS, s_max: float = DEFAULT_S_MAX) -> SlideResult:
     """Slide a body from ``twist0`` to rest.
 
@@ -389,12 +389,12 @@ def slide(body, surface, twist0, theta0=0.0, *, method: str = "direct", rtol: fl
     twist0 : ``(vx, vy, omega)`` initial world-frame velocity of the centre of mass
         [m/s] and spin [rad/s]; or a batch of shape ``(N, 3)``.
     theta0 : initial orientation [rad] (scalar, or ``(N,)`` for a batch).
-    method : ``"direct"`` (default) integrates every slide (about 1e-9 relative);
-        ``"table"`` (disks and annuli, batches only) builds the one-variable displacement
-        table of the body on this surface once (:func:`tapjax.axisymmetric_table`, about
-        200 direct slides) and looks every twist up in it (measured worst case 2.5e-7
-        relative, typically 1e-8); ``"auto"`` uses the table for batches of at least 2048
-        twists of a disk or annulus and integrates otherwise.  Under a
+    method : ``"direct"`` integrates every slide (about 1e-9 relative); ``"table"``
+        (disks and annuli, batches only) builds the one-variable displacement table of the
+        body on this surface once (:func:`tapjax.axisymmetric_table`, about 400 direct
+        slides) and looks every twist up in it (measured worst case 7e-8 relative);
+        ``"auto"`` (default) uses the table for batches of at least 2048 twists of a disk
+        or annulus and integrates otherwise.  Under a
         user's ``jax.vmap`` each call is a single slide and is integrated directly; pass
         the batch itself to get the table.
     rtol : local error tolerance of the adaptive Dormand-Prince 5(4) integrator

@@ -20,9 +20,8 @@ def _twists(n, seed=0):
     return jnp.asarray(tw)
 
 
-# The table path's measured worst case over random twists (torque_scale 1.3) is about
-# 2.5e-7 relative (9e-8 at torque_scale 1 in the benchmark); the direct path is 1e-9.
-TABLE_TOL = 5e-7
+# The table path is held to the same 1e-7 relative accuracy as direct integration.
+TABLE_TOL = 1e-7
 
 
 @pytest.mark.parametrize("body", [tj.disk(0.05, 0.1), tj.annulus(0.02, 0.05, 0.1)])
@@ -39,9 +38,16 @@ def test_table_matches_direct_integration(body):
     th[0] = 0.0
     assert np.max(th) < TABLE_TOL
     assert abs(d[1, 0]) < 1e-15 and abs(d[0, 2]) < 1e-15
-    # T(psi) ~ T0 + c psi^(1/lambda) with a non-integer exponent at pure translation:
-    # measured worst case 1.2e-5 relative (annulus, near its inner rim): a known weak spot
-    np.testing.assert_allclose(np.asarray(fast.duration), np.asarray(ref.duration), rtol=3e-5)
+    np.testing.assert_allclose(np.asarray(fast.duration), np.asarray(ref.duration), rtol=TABLE_TOL)
+
+
+def test_auto_takes_the_table_for_large_disk_batches():
+    body = tj.disk(0.05, 0.1)
+    tw = jnp.tile(_twists(64), (40, 1))  # 2560 >= TABLE_MIN_BATCH
+    r = tj.slide(body, S, tw)
+    assert int(jnp.max(r.steps)) == 0 and bool(jnp.all(r.converged))
+    one = tj.slide(body, S, tw[5])
+    np.testing.assert_allclose(np.asarray(r.displacement[5]), np.asarray(one.displacement), rtol=1e-7)
 
 
 def test_table_rules():
@@ -51,9 +57,9 @@ def test_table_rules():
         tj.slide(tj.disk(0.05, 0.1), S, [1.0, 0.0, 0.0], method="table")
     with pytest.raises(ValueError, match="method"):
         tj.slide(tj.disk(0.05, 0.1), S, [1.0, 0.0, 0.0], method="fast")
-    # batches integrate directly by default and under "auto" when small (steps > 0),
-    # and agree with single calls
-    r = tj.slide(tj.disk(0.05, 0.1), S, _twists(3), method="auto")
+    # small batches integrate directly under the default "auto" (steps > 0) and agree
+    # with single calls
+    r = tj.slide(tj.disk(0.05, 0.1), S, _twists(3))
     assert int(r.steps[2]) > 0
     one = tj.slide(tj.disk(0.05, 0.1), S, _twists(3)[2])
     np.testing.assert_allclose(np.asarray(r.displacement[2]), np.asarray(one.displacement), rtol=1e-12)
