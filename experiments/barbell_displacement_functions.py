@@ -34,7 +34,8 @@ def run(out: Path, quick: bool = False) -> dict:
               [(float(a), float(b), float(c), float(e), float(np.rad2deg(f)), bool(g)) for a, b, c, e, f, g in
                zip(V.ravel(), W.ravel(), xf.ravel(), yf.ravel(), thf.ravel(), conv)])
     ratio = np.abs(yf) / xf
-    spinning = W > 0
+    # statistics over converged slides only; the count left out is printed
+    spinning = (W > 0) & conv.reshape(V.shape)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -49,7 +50,8 @@ def run(out: Path, quick: bool = False) -> dict:
     fig.savefig(out / "barbell_level_curves.png", dpi=110)
     plt.close(fig)
     lines = [
-        f"grid {nv} x {nw}, converged {int(conv.sum())}/{conv.size}",
+        f"grid {nv} x {nw}, converged {int(conv.sum())}/{conv.size} (non-converged slides are flagged in the CSV "
+        f"and left out of the statistics below: {int(conv.size - conv.sum())})",
         f"largest |y_f|/x_f = {ratio[spinning].max():.3f} (thesis: 'nearly 32%' for small displacements)",
         f"mean |y_f|/x_f = {ratio[spinning].mean():.4f} (thesis: 0.0261, i.e. 1.5 deg)",
         f"max x_f = {xf.max():.3f} m (thesis Fig. 2.9 axis to 2 m), max theta_f = {np.rad2deg(thf).max():.0f} deg "
