@@ -184,8 +184,9 @@ def axisymmetric_table(body, surface, nodes: int = TABLE_NODES, rtol: float = TA
     dtype = jnp.result_type(float)
     k = radius_of_gyration(body).astype(dtype)
     d = _END_SEGMENT
+    # _rim_radii lists radii in decreasing order, so these directions increase
     rims = [jnp.clip(jnp.arctan(k / r), 2 * d, jnp.pi / 2 - 2 * d) for r in _rim_radii(body)]
-    breaks = jnp.stack([jnp.zeros((), dtype), jnp.asarray(d, dtype)] + sorted_rims(rims)
+    breaks = jnp.stack([jnp.zeros((), dtype), jnp.asarray(d, dtype)] + rims
                        + [jnp.asarray(jnp.pi / 2 - d, dtype), jnp.asarray(jnp.pi / 2, dtype)])
     u = jnp.linspace(0.0, 1.0, nodes, dtype=dtype)
     lo, hi = breaks[:-1, None], breaks[1:, None]
@@ -233,11 +234,6 @@ def axisymmetric_table(body, surface, nodes: int = TABLE_NODES, rtol: float = TA
     slopes = jnp.where(use_ode, ode, slopes)
     slopes = slopes.at[0, 0].set(ends[0]).at[-1, -1].set(ends[1])
     return AxisymmetricTable(breaks, vals, slopes, k, jnp.all(ok))
-
-
-def sorted_rims(rims):
-    """Rim directions in increasing order (larger radius -> smaller psi)."""
-    return list(rims)
 
 
 def _reduced_ph(body, surface, k, q):

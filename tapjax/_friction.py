@@ -178,7 +178,7 @@ def _polygon_loads(body: Polygon, v, omega):
     f_near = density * sgn * perp(iv)
     t_near = density * sgn * (jnp.dot(c, iv) + irho)
     # Gauss rule, fed a harmless pure translation where it is not used
-    v_f = jnp.where(near, jnp.ones_like(v) * jnp.array([1.0, 0.0], dtype=v.dtype), v)
+    v_f = jnp.where(near, jnp.array([1.0, 0.0], dtype=v.dtype), v)
     w_f = jnp.where(near, 0.0, omega)
     pts, wts = fan_quadrature(verts, _FAR_ORDER)
     f_far, t_far = _point_loads(pts, wts * density, v_f, w_f)

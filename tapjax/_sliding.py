@@ -313,15 +313,23 @@ def _solve(prob, rtol, max_steps, record=0):
     return u, y, pmin, reached, piv, jpiv, n_acc
 
 
-def _slide_raw(body, surface, twist0, theta0, rtol, max_steps, s_max):
-    prob = _Problem(body, surface, twist0, theta0, s_max)
-    u, y, pmin, reached, piv, jpiv, n_acc = _solve(prob, rtol, max_steps)
+def _rest(prob, u, y, piv, jpiv):
+    """Displacement, duration and final dissipation rate once the loop has stopped:
+    the settled-direction tail, or the closed-form pivot about support point ``jpiv``."""
     disp, duration, p_end = prob.finish(y)
     if prob.support is not None:
         disp_p, dur_p = _pivot_finish(prob, u, y, jpiv)
-        disp = jnp.where(piv & prob.moving, disp_p, disp)
-        duration = jnp.where(piv & prob.moving, dur_p, duration)
+        pivoting = piv & prob.moving
+        disp = jnp.where(pivoting, disp_p, disp)
+        duration = jnp.where(pivoting, dur_p, duration)
         p_end = jnp.where(piv, jnp.abs(p_end), p_end)
+    return disp, duration, p_end
+
+
+def _slide_raw(body, surface, twist0, theta0, rtol, max_steps, s_max):
+    prob = _Problem(body, surface, twist0, theta0, s_max)
+    u, y, pmin, reached, piv, jpiv, n_acc = _solve(prob, rtol, max_steps)
+    disp, duration, p_end = _rest(prob, u, y, piv, jpiv)
     ok = reached & (jnp.minimum(pmin, p_end) > 0) & jnp.all(jnp.isfinite(disp)) & jnp.isfinite(duration)
     ok = ok | ~prob.moving
     return disp, duration, ok, n_acc
@@ -519,11 +527,7 @@ def _hermite(t0, t1, y0, y1, d0, d1, t):
 def _trajectory_jit(body, surface, twist0, theta0, rate, num, rtol, max_steps, s_max):
     prob = _Problem(body, surface, twist0, theta0, s_max)
     (u, y, pmin, reached, piv, jpiv, n_acc), (bu, by) = _solve(prob, rtol, max_steps, record=max_steps + 1)
-    disp, duration, p_end = prob.finish(y)
-    if prob.support is not None:
-        disp_p, dur_p = _pivot_finish(prob, u, y, jpiv)
-        disp = jnp.where(piv, disp_p, disp)
-        duration = jnp.where(piv, dur_p, duration)
+    disp, duration, _ = _rest(prob, u, y, piv, jpiv)
     k, r0 = prob.k, prob.r0
     # node times, poses and twists; unused buffer rows repeat the last accepted node
     idx = jnp.arange(bu.shape[0])
