@@ -25,7 +25,7 @@ import numpy as np
 from ._bodies import AXISYMMETRIC, Annulus, Disk, Ring, radius_of_gyration
 from ._friction import axisymmetric_profile
 from ._math import safe_norm, safe_unit
-from ._sliding import DEFAULT_MAX_STEPS, DEFAULT_S_MAX, _slide_raw, slide
+from ._sliding import _A, _B, _B_ERR, _C, slide
 
 __all__ = ["eigendirection", "displacement_ratio", "balance", "AxisymmetricTable", "axisymmetric_table", "table_slide"]
 
@@ -170,11 +170,17 @@ def _rim_radii(body):
 def axisymmetric_table(body, surface, nodes: int = TABLE_NODES, rtol: float = TABLE_RTOL) -> AxisymmetricTable:
     """Build the one-variable displacement table of an axisymmetric body on a surface.
 
-    Cost: ``nodes`` direct slides per segment (four segments for a disk, five for an
-    annulus: short ends at pure translation and pure spin, and a break at each rim)
-    and their forward-mode derivatives, vectorised.  The table is a pytree and
-    serves any number of twists (:func:`table_slide`).  Forward-mode differentiable with
-    respect to the body and surface leaves.  Rings are not tabulated: their slides end
+    The node values come from the linear ODEs the table functions obey in ``psi``
+    (see ``_psi_integration``), integrated by adaptive Dormand-Prince passes outward
+    from the stable invariant direction at relative tolerance ``rtol``; the slopes come
+    from the same ODEs (closed forms at the invariant directions).  ``nodes`` per
+    segment: four segments for a disk, five for an annulus (short ends at pure
+    translation and pure spin, and a break at each rim).  Cost: a few thousand load
+    evaluations (milliseconds).  The table is a pytree and serves any number of twists
+    (:func:`table_slide`).  Forward-mode differentiable with respect to the body and
+    surface leaves.  ``converged`` is False when an integration pass ran out of steps or
+    the sign structure of the reduced flow is not the one handled (more than one
+    interior invariant direction).  Rings are not tabulated: their slides end
     with the instantaneous centre on the ring itself, where the table functions are
     not smooth; :func:`tapjax.slide` integrates them directly.
     """
@@ -198,42 +204,132 @@ def axisymmetric_table(body, surface, nodes: int = TABLE_NODES, rtol: float = TA
     nudge = jnp.zeros_like(psi).at[1:, 0].set(1e-9).at[:-1, -1].set(-1e-9)
     psi = psi + nudge
 
-    def node(p):
-        twist = jnp.stack([jnp.cos(p), jnp.zeros_like(p), jnp.sin(p) / k])
-        disp, dur, ok, _ = _slide_raw(body, surface, twist, jnp.zeros((), dtype), float(rtol), DEFAULT_MAX_STEPS,
-                                      DEFAULT_S_MAX)
-        return jnp.stack([disp[0], disp[2], dur]), ok
+    nodes_flat = psi.reshape(-1)
+    vals, slopes, ok = _psi_integration(body, surface, k, nodes_flat, float(rtol))
+    shape = psi.shape + (3,)
+    return AxisymmetricTable(breaks, vals.reshape(shape), slopes.reshape(shape), k, ok)
 
-    def with_slope(p):
-        (vals, ok), (dvals, _) = jax.jvp(node, (p,), (jnp.ones_like(p),))
-        return vals, dvals, ok
 
-    vals, slopes, ok = jax.vmap(jax.vmap(with_slope))(psi)
-    # At the invariant directions psi = 0 (pure translation) and pi/2 (pure spin) the
-    # adaptive steps are taken for a constant direction and do not resolve the tangent
-    # dynamics, so the slopes there come from the linear ODEs the table functions obey,
-    #   h X' = 2 p X - cos(psi),  h Theta' = 2 p Theta - sin(psi)/k,  h T' = p T - 1,
-    # differentiated once at the fixed point where h = 0.
-    end = jnp.array([0.0, jnp.pi / 2], dtype)
-    p_f, dp_f, dh_f = jax.vmap(lambda q: _reduced_rates(body, surface, k, q))(end)
-    v_f = jnp.stack([vals[0, 0], vals[-1, -1]])
-    s_f, c_f = jnp.sin(end), jnp.cos(end)
-    dx = (2 * dp_f * v_f[:, 0] + s_f) / (dh_f - 2 * p_f)
-    dth = (2 * dp_f * v_f[:, 1] - c_f / k) / (dh_f - 2 * p_f)
-    dt = dp_f * v_f[:, 2] / (dh_f - p_f)
-    ends = jnp.stack([dx, dth, dt], axis=1)
-    # Away from the fixed points of the reduced flow the same ODEs give the slopes from
-    # the node values alone, more accurately than forward mode near the unstable
-    # invariant directions (where the adaptive steps ignore the tangent dynamics).
-    pv, hv = jax.vmap(jax.vmap(lambda q: _reduced_ph(body, surface, k, q)))(psi)
-    hs = jnp.where(hv != 0, hv, 1.0)
-    ode = jnp.stack([(2 * pv * vals[..., 0] - jnp.cos(psi)) / hs,
-                     (2 * pv * vals[..., 1] - jnp.sin(psi) / k) / hs,
-                     (pv * vals[..., 2] - 1.0) / hs], axis=-1)
-    use_ode = (jnp.abs(hv) > 0.05 * pv)[..., None]
-    slopes = jnp.where(use_ode, ode, slopes)
-    slopes = slopes.at[0, 0].set(ends[0]).at[-1, -1].set(ends[1])
-    return AxisymmetricTable(breaks, vals, slopes, k, jnp.all(ok))
+# The table functions obey linear ODEs in psi.  Along a slide the energy-plane state
+# (v, k omega) = r (cos psi, sin psi) moves as dr/dt = -p(psi), dpsi/dt = h(psi)/r, and the
+# remaining displacement from any intermediate state is r^2 X(psi) (translation),
+# r^2 Theta(psi) (rotation) and r T(psi) (time).  Differentiating along the slide,
+#
+#     h X' = 2 p X - cos(psi),   h Theta' = 2 p Theta - sin(psi)/k,   h T' = p T - 1.
+#
+# Where h = 0 (pure translation, pure spin and the eigendirection psi*) the direction is
+# invariant and the values are closed forms: X = cos/(2p), Theta = sin/(2kp), T = 1/p.
+# Integrated *outward* from the stable invariant direction s (where the flow of psi
+# ends) these ODEs are contracting (perturbations decay like |psi - s|^(-2p/|h'|)), so a
+# single adaptive pass in each direction gives the whole table to the integrator's
+# tolerance -- a few thousand load evaluations instead of hundreds of slides.
+
+
+def _psi_fixed(body, surface, k, s):
+    """Values and slopes of ``(X, Theta, T)`` at an invariant direction ``s`` (h(s) = 0):
+    the ODEs differentiated once there, ``X'(h' - 2p) = 2p'X + sin s`` etc."""
+    p, dp, dh = _reduced_rates(body, surface, k, s)
+    val = jnp.stack([jnp.cos(s) / (2 * p), jnp.sin(s) / (2 * k * p), 1.0 / p])
+    der = jnp.stack([(2 * dp * val[0] + jnp.sin(s)) / (dh - 2 * p),
+                     (2 * dp * val[1] - jnp.cos(s) / k) / (dh - 2 * p),
+                     dp * val[2] / (dh - p)])
+    return val, der
+
+
+def _stable_direction(body, surface, k, grid=512):
+    """The direction ``s`` where the reduced flow ``dpsi/dt = h/r`` ends, and whether the
+    sign structure of ``h`` on ``(0, pi/2)`` is one this table handles (at most one
+    interior sign change, from + to -)."""
+    dtype = k.dtype
+    g = (jnp.arange(grid, dtype=dtype) + 0.5) * (jnp.pi / 2 / grid)
+    h = jax.vmap(lambda q: _reduced_ph(body, surface, k, q)[1])(g)
+    down = (h[:-1] > 0) & (h[1:] <= 0)
+    up = (h[:-1] < 0) & (h[1:] >= 0)
+    n_down = jnp.sum(down)
+    ok = (n_down <= 1) & ~jnp.any(up) & jnp.all(jnp.isfinite(h))
+    i = jnp.argmax(down)
+
+    def bisect(_, c):
+        lo, hi = c
+        mid = 0.5 * (lo + hi)
+        pos = _reduced_ph(body, surface, k, mid)[1] > 0
+        return jnp.where(pos, mid, lo), jnp.where(pos, hi, mid)
+
+    lo, hi = jax.lax.fori_loop(0, 64, bisect, (g[i], g[i + 1]))
+    interior = 0.5 * (lo + hi)
+    end = jnp.where(h[grid // 2] > 0, jnp.pi / 2, 0.0).astype(dtype)
+    return jnp.where(n_down == 1, interior, end), ok
+
+
+def _psi_integration(body, surface, k, nodes, rtol, max_steps=20000):
+    """``(X, Theta, T)`` and their slopes at the ascending ``nodes`` (first 0, last pi/2)
+    by adaptive Dormand-Prince passes outward from the stable direction."""
+    dtype = k.dtype
+    s, ok_struct = _stable_direction(body, surface, k)
+    y_s, d_s = _psi_fixed(body, surface, k, s)
+    y_0, d_0 = _psi_fixed(body, surface, k, jnp.zeros((), dtype))
+    y_1, d_1 = _psi_fixed(body, surface, k, jnp.asarray(jnp.pi / 2, dtype))
+    yref = jnp.stack([y_0[0], y_1[1], jnp.maximum(y_0[2], y_1[2])])
+
+    def rhs(q, y):
+        p, h = _reduced_ph(body, surface, k, q)
+        num = jnp.stack([2 * p * y[0] - jnp.cos(q), 2 * p * y[1] - jnp.sin(q) / k, p * y[2] - 1.0])
+        near = jnp.abs(h) <= 1e-8 * jnp.abs(p)
+        return jnp.where(near, d_s, num / jnp.where(near, 1.0, h))
+
+    def step(q, y, hs):
+        ks = []
+        for j in range(7):
+            yj = y
+            for aj, kk in zip(_A[j], ks):
+                if aj != 0.0:
+                    yj = yj + hs * aj * kk
+            ks.append(rhs(q + _C[j] * hs, yj))
+        y1, err = y, jnp.zeros_like(y)
+        for bj, be, kk in zip(_B, _B_ERR, ks):
+            if bj != 0.0:
+                y1 = y1 + hs * bj * kk
+            if be != 0.0:
+                err = err + hs * be * kk
+        return y1, err
+
+    def advance(carry, target):
+        q0, y0, hs0, n0 = carry
+
+        def cond(c):
+            q, _, _, n = c
+            return (q != target) & (n < max_steps)
+
+        def body_fn(c):
+            q, y, hs, n = c
+            sgn = jnp.sign(target - q)
+            hmag = jnp.minimum(hs, jnp.abs(target - q))
+            y1, err = step(q, y, sgn * hmag)
+            en = jnp.max(jnp.abs(err) / (rtol * (jnp.abs(y) + 1e-8 * yref)))
+            en = jnp.where(jnp.isfinite(en), en, jnp.inf)
+            acc = en <= 1.0
+            fac = jnp.clip(0.9 * jnp.where(en > 0, en, 1e-10) ** -0.2, 0.2, 5.0)
+            last = hmag >= jnp.abs(target - q)
+            q1 = jnp.where(acc, jnp.where(last, target, q + sgn * hmag), q)
+            return q1, jnp.where(acc, y1, y), hmag * fac, n + 1
+
+        q, y, hs, n = jax.lax.while_loop(cond, body_fn, (q0, y0, hs0, n0))
+        return (q, y, jnp.maximum(hs, 1e-6), n), (y, q == target)
+
+    inner = nodes[1:-1]
+    h0 = jnp.asarray(1e-3, dtype)
+    c0 = (s, y_s, h0, jnp.asarray(0))
+    (_, _, _, n_up), (y_up, ok_up) = jax.lax.scan(advance, c0, jnp.maximum(inner, s))
+    (_, _, _, n_dn), (y_dn, ok_dn) = jax.lax.scan(advance, c0, jnp.minimum(inner, s)[::-1])
+    y_dn, ok_dn = y_dn[::-1], ok_dn[::-1]
+    above = (inner >= s)[:, None]
+    y_in = jnp.where(above, y_up, y_dn)
+    ok_in = jnp.where(above[:, 0], ok_up, ok_dn)
+    d_in = jax.vmap(rhs)(inner, y_in)
+    vals = jnp.concatenate([y_0[None], y_in, y_1[None]])
+    slopes = jnp.concatenate([d_0[None], d_in, d_1[None]])
+    ok = ok_struct & jnp.all(ok_in) & jnp.all(jnp.isfinite(vals)) & jnp.all(jnp.isfinite(slopes))
+    return vals, slopes, ok
 
 
 def _reduced_ph(body, surface, k, q):

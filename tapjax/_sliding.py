@@ -383,7 +383,7 @@ def _differentiable_slide(rtol, max_steps, s_max):
     return core
 
 
-TABLE_MIN_BATCH = 2048
+TABLE_MIN_BATCH = 512
 
 
 def slide(body, surface, twist0, theta0=0.0, *, method: str = "auto", rtol: float = DEFAULT_RTOL,
@@ -399,9 +399,11 @@ def slide(body, surface, twist0, theta0=0.0, *, method: str = "auto", rtol: floa
     theta0 : initial orientation [rad] (scalar, or ``(N,)`` for a batch).
     method : ``"direct"`` integrates every slide (about 1e-9 relative); ``"table"``
         (disks and annuli, batches only) builds the one-variable displacement table of the
-        body on this surface once (:func:`tapjax.axisymmetric_table`, about 400 direct
-        slides) and looks every twist up in it (measured worst case 7e-8 relative);
-        ``"auto"`` (default) uses the table for batches of at least 2048 twists of a disk
+        body on this surface once (:func:`tapjax.axisymmetric_table`, an integration in
+        the direction angle that takes milliseconds) and looks every twist up in it
+        (measured 2e-8 relative at torque_scale 1 to 1.3, up to 5e-7 near pure spin for
+        torque scales without an eigendirection);
+        ``"auto"`` (default) uses the table for batches of at least 512 twists of a disk
         or annulus and integrates otherwise.  Under a
         user's ``jax.vmap`` each call is a single slide and is integrated directly; pass
         the batch itself to get the table.

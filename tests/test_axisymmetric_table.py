@@ -43,7 +43,7 @@ def test_table_matches_direct_integration(body):
 
 def test_auto_takes_the_table_for_large_disk_batches():
     body = tj.disk(0.05, 0.1)
-    tw = jnp.tile(_twists(64), (40, 1))  # 2560 >= TABLE_MIN_BATCH
+    tw = jnp.tile(_twists(64), (40, 1))  # 2560 >= TABLE_MIN_BATCH (512)
     r = tj.slide(body, S, tw)
     assert int(jnp.max(r.steps)) == 0 and bool(jnp.all(r.converged))
     one = tj.slide(body, S, tw[5])
