@@ -8,6 +8,8 @@ geometry -> instantaneous physics -> integration -> inverse problems -> applicat
 * ``_friction`` (layer 2): the exact friction wrench for a twist.
 * ``_sliding``, ``_axisymmetric`` (layer 3): slides to rest, trajectories, the reduced
   axisymmetric mechanics of thesis section 2.1.
+* ``_inverse`` (layer 4): the twist that slides a body to a wanted displacement.
+* ``_batch`` (layer 5): sharded batches and chunked, resumable sweeps.
 
 The library never changes ``jax_enable_x64``; float64 is recommended for numerical
 work (``jax.config.update("jax_enable_x64", True)``), and the ``tapjax`` command line
@@ -45,6 +47,13 @@ from ._sliding import (
     Trajectory as Trajectory,
     slide as slide,
     slide_trajectory as slide_trajectory,
+)
+from ._inverse import (
+    BisectionResult as BisectionResult,
+    SolveResult as SolveResult,
+    equivalent_disk as equivalent_disk,
+    solve_slide as solve_slide,
+    thesis_bisection as thesis_bisection,
 )
 from ._surface import Surface as Surface
 
