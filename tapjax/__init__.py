@@ -24,6 +24,14 @@ from ._axisymmetric import (
     displacement_ratio as displacement_ratio,
     eigendirection as eigendirection,
 )
+from ._batch import (
+    SlideTask as SlideTask,
+    SolveTask as SolveTask,
+    SweepResult as SweepResult,
+    batch_sharding as batch_sharding,
+    sweep as sweep,
+    vmap_sharded as vmap_sharded,
+)
 from ._bodies import (
     Annulus as Annulus,
     Disk as Disk,

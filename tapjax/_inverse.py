@@ -98,7 +98,7 @@ def _met(residual, target, tol):
 # ------------------------------------------------------------------ axisymmetric: ratio
 
 
-def _safeguarded_newton(g_and_dg, x0, lo, hi, max_iter, xtol=1e-15):
+def _safeguarded_newton(g_and_dg, x0, lo, hi, max_iter, xtol=1e-15, gtol=1e-15):
     """Root of a decreasing scalar function on ``[lo, hi]`` (``g(lo) >= 0 >= g(hi)``):
     Newton steps, bisection whenever a step leaves the bracket.  ``g_and_dg(x)`` returns
     ``(g, dg, aux)``; returns ``(x, aux, iterations)`` at the last point evaluated."""
@@ -114,7 +114,7 @@ def _safeguarded_newton(g_and_dg, x0, lo, hi, max_iter, xtol=1e-15):
         xn = x - g / dg
         bad = ~jnp.isfinite(xn) | (xn <= lo) | (xn >= hi)
         xn = jnp.where(bad, 0.5 * (lo + hi), xn)
-        done = (g == 0) | (jnp.abs(xn - x) <= xtol) | (hi - lo <= xtol)
+        done = (jnp.abs(g) <= gtol) | (jnp.abs(xn - x) <= xtol) | (hi - lo <= xtol)
         return jnp.where(done, x, xn), x, aux, lo, hi, it + 1, done
 
     aux0 = jax.eval_shape(lambda: g_and_dg(x0)[2])

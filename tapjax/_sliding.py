@@ -43,7 +43,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.custom_derivatives import SymbolicZero
 
-from ._bodies import Points, PressureMap, check_body, radius_of_gyration
+from ._bodies import AXISYMMETRIC, Points, PressureMap, check_body, radius_of_gyration
 from ._friction import check_twist, friction_wrench
 from ._math import perp, rotate, safe_norm
 
@@ -358,20 +358,36 @@ def _differentiable_slide(rtol, max_steps, s_max):
         leaves, treedef = jax.tree_util.tree_flatten(args)
         tleaves = jax.tree_util.tree_leaves(targs, is_leaf=lambda x: isinstance(x, SymbolicZero))
         active = [i for i, t in enumerate(tleaves) if not isinstance(t, SymbolicZero)]
+        body, surface, twist0 = args[0], args[1], args[2]
+        i_tw = len(jax.tree_util.tree_leaves(body)) + len(jax.tree_util.tree_leaves(surface))
+        others = [i for i in active if i != i_tw]
         out = None
         if active:
-            def float_part(xs):
+            # For axisymmetric bodies the twist Jacobian uses the symmetries of the slide:
+            # displacements scale as |twist|^2 and durations as |twist| (trajectory
+            # scaling, Euler: J w = (2 D, T)), and slides rotate with the twist; only the
+            # remaining direction is pushed through the integration (1 tangent, not 3).
+            # Orientation-dependent friction breaks scaling for other bodies (3 tangents).
+            dirs = _twist_directions(twist0, isinstance(body, AXISYMMETRIC)) if i_tw in active else None
+
+            def float_part(xs, s):
                 full = list(leaves)
-                for i, x in zip(active, xs):
+                for i, x in zip(others, xs):
                     full[i] = x
+                if dirs is not None:
+                    full[i_tw] = twist0 + s @ dirs
                 d, t, ok, n = raw(jax.tree_util.tree_unflatten(treedef, full))
                 return jnp.concatenate([d, t[None]]), (d, t, ok, n)
 
-            jac, out = jax.jacfwd(float_part, has_aux=True)([leaves[i] for i in active])
-            tout = sum(
-                jnp.tensordot(jc, tleaves[i], axes=jnp.ndim(tleaves[i]))
-                for jc, i in zip(jac, active)
-            )
+            s0 = jnp.zeros(0 if dirs is None else dirs.shape[0], twist0.dtype)
+            (jac_o, jac_s), out = jax.jacfwd(float_part, argnums=(0, 1), has_aux=True)(
+                [leaves[i] for i in others], s0)
+            tout = jnp.zeros(4, out[0].dtype)
+            for jc, i in zip(jac_o, others):
+                tout = tout + jnp.tensordot(jc, tleaves[i], axes=jnp.ndim(tleaves[i]))
+            if dirs is not None:
+                j_tw = _assemble_twist_jacobian(twist0, out[0], out[1], dirs, jac_s, isinstance(body, AXISYMMETRIC))
+                tout = tout + j_tw @ tleaves[i_tw]
         else:
             out = raw(args)
             tout = jnp.zeros(4, out[0].dtype)
@@ -381,6 +397,44 @@ def _differentiable_slide(rtol, max_steps, s_max):
 
     core.defjvp(rule, symbolic_zeros=True)
     return core
+
+
+def _twist_directions(w, axisymmetric):
+    """Directions to differentiate along: for axisymmetric bodies the one orthogonal to
+    ``w`` and to its rotation about z; for other bodies the three axes."""
+    speed = safe_norm(w[:2])
+    r = safe_norm(w)
+    w_hat = jnp.where(r > 0, w / jnp.where(r > 0, r, 1.0), jnp.array([0.0, 0.0, 1.0], w.dtype))
+    if axisymmetric:
+        rot = jnp.stack([-w[1], w[0], jnp.zeros_like(w[0])]) / jnp.where(speed > 0, speed, 1.0)
+        e = jnp.cross(w_hat, rot)
+        e = jnp.where(speed > 0, e, jnp.array([1.0, 0.0, 0.0], w.dtype))
+        return e[None, :]
+    # orientation-dependent friction breaks trajectory scaling: all three directions
+    return jnp.eye(3, dtype=w.dtype)
+
+
+def _assemble_twist_jacobian(w, disp, duration, dirs, cols, axisymmetric):
+    """``d(disp, duration)/d twist`` (4 x 3) from the columns along ``dirs`` and the
+    symmetry columns (see the JVP rule of ``_differentiable_slide``)."""
+    r = safe_norm(w)
+    moving = r > 0
+    w_hat = jnp.where(moving, w / jnp.where(moving, r, 1.0), jnp.array([0.0, 0.0, 1.0], w.dtype))
+    euler = jnp.concatenate([2.0 * disp, duration[None]]) / jnp.where(moving, r, 1.0)
+    if axisymmetric:
+        speed = safe_norm(w[:2])
+        c_e = cols[:, 0]
+        rot_dir = jnp.stack([-w[1], w[0], jnp.zeros_like(w[0])]) / jnp.where(speed > 0, speed, 1.0)
+        c_rot = jnp.stack([-disp[1], disp[0], jnp.zeros_like(disp[0]), jnp.zeros_like(disp[0])]) / jnp.where(
+            speed > 0, speed, 1.0)
+        # at pure spin the slide is invariant under rotation: J e_y = R90 (J e_x)
+        rot_dir = jnp.where(speed > 0, rot_dir, jnp.array([0.0, 1.0, 0.0], w.dtype))
+        c_rot = jnp.where(speed > 0, c_rot, jnp.stack([-c_e[1], c_e[0], c_e[2], c_e[3]]))
+        basis = jnp.stack([w_hat, rot_dir, dirs[0]])
+        columns = jnp.stack([euler, c_rot, c_e], axis=1)
+        jac = columns @ basis  # basis rows are orthonormal
+        return jnp.where(moving, jac, 0.0)
+    return cols
 
 
 TABLE_MIN_BATCH = 512

@@ -1,0 +1,239 @@
+"""Throughput of forward and inverse slides in batches (the inverse-sliding issue's P1-P4).
+
+Every figure is measured in this run, beside its baseline measured in the same run:
+
+* P1  forward disk slides (``slide`` on a batch: the axisymmetric table, built inside
+      the call) vs diffrax Tsit5 + Event with 512-point polar quadrature; error against
+      tight direct integration (rtol 1e-13).
+* P2  axisymmetric inverse on random targets (d in [0, 0.5] m, alpha in [-10, 10] rad):
+      solves/s, convergence, round trip through an independent direct slide; baselines
+      the thesis's rectangle bisection (Fig. 2.7) and the ratio method with direct
+      integration.
+* P3  nonaxisymmetric forward slides (square, random convex heptagon) at rtol 1e-7,
+      error against rtol 1e-12.
+* P4  ``jacfwd`` of the displacement with respect to the twist vs the forward slide.
+* INV nonaxisymmetric inverse (method "auto": practical then Newton) on targets made by
+      forward slides of random twists of a square, a random polygon and a barbell.
+* SHARD the P3 square batch with JAX_NUM_CPU_DEVICES = 1 and 2 (two fresh processes).
+
+    python benchmarks/bench_inverse_and_batch.py [--only P1,P2,P3,P4,INV,SHARD] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+import tapjax as tj  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_disk_slides import M, MU, R, diffrax_batch, random_twists  # noqa: E402
+
+SURF = tj.Surface(MU)
+DISK = tj.disk(R, M)
+
+
+def best_time(fn, *args, repeat=2):
+    jax.block_until_ready(fn(*args))  # compile
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def rel_err(d, ref):
+    pos = np.hypot(*(d[:, :2] - ref[:, :2]).T) / np.maximum(np.hypot(*ref[:, :2].T), 1e-12)
+    rot = np.abs(d[:, 2] - ref[:, 2]) / np.maximum(np.abs(ref[:, 2]), 1e-12)
+    return float(max(pos.max(), rot.max()))
+
+
+def random_polygon(seed=3):
+    rng = np.random.default_rng(seed)
+    ang = np.sort(rng.uniform(0, 2 * np.pi, 7))
+    return tj.polygon(np.stack([0.06 * np.cos(ang), 0.035 * np.sin(ang)], 1), 0.2)
+
+
+def diffrax_rate(n):
+    f = diffrax_batch()
+    tw = random_twists(n, seed=5)
+    return n / best_time(f, tw, repeat=1)
+
+
+def p1(quick):
+    n = 2000 if quick else 10000
+    tw = random_twists(n)
+    f = lambda t: tj.slide(DISK, SURF, t)  # noqa: E731  (auto -> table for >= 512 twists)
+    t = best_time(f, tw)
+    sub = tw[:500]
+    ref = np.asarray(tj.slide(DISK, SURF, sub, method="direct", rtol=1e-13).displacement)
+    err = rel_err(np.asarray(f(sub).displacement), ref)
+    base = diffrax_rate(100 if quick else 200)
+    rate = n / t
+    print(f"P1 forward disk slides: {n} in {t:.3f} s -> {rate:,.0f} slides/s (table built inside the call); "
+          f"max rel. error {err:.1e}")
+    print(f"P1 baseline diffrax Tsit5+Event+512pt: {base:,.1f} slides/s -> ratio {rate / base:,.0f}x (target >= 300x)")
+    return base
+
+
+def axisymmetric_targets(n, seed=0):
+    rng = np.random.default_rng(seed)
+    d = rng.uniform(0.0, 0.5, n)
+    a = rng.uniform(-np.pi, np.pi, n)
+    th = rng.uniform(-10.0, 10.0, n)
+    return jnp.asarray(np.stack([d * np.cos(a), d * np.sin(a), th], 1))
+
+
+def p2(quick):
+    n = 2000 if quick else 10000
+    tg = axisymmetric_targets(n)
+    f = lambda t: tj.solve_slide(DISK, SURF, t)  # noqa: E731  (auto -> table for >= 512 targets)
+    t = best_time(f, tg)
+    res = f(tg)
+    conv = float(np.mean(np.asarray(res.converged)))
+    d = np.asarray(tj.slide(DISK, SURF, res.twist0, method="direct").displacement)  # independent round trip
+    pos = float(np.max(np.hypot(*(d[:, :2] - np.asarray(tg[:, :2])).T)))
+    rot = float(np.max(np.abs(d[:, 2] - np.asarray(tg[:, 2]))))
+    rate = n / t
+    print(f"P2 axisymmetric inverse (table): {n} targets in {t:.3f} s -> {rate:,.0f} solves/s; converged "
+          f"{100 * conv:.2f}%; round trip by direct slides: max |dxy| {pos:.1e} m, max |dtheta| {rot:.1e} rad "
+          f"(targets 1e-7 m, 1e-6 rad); iterations mean {float(np.mean(np.asarray(res.iterations))):.1f}")
+    nr = 100 if quick else 400
+    g = lambda t: tj.solve_slide(DISK, SURF, t, method="ratio")  # noqa: E731
+    tr = best_time(g, tg[:nr], repeat=1)
+    rr = g(tg[:nr])
+    print(f"P2 baseline ratio method, direct integration (jit(vmap)): {nr / tr:,.1f} solves/s, converged "
+          f"{100 * float(np.mean(np.asarray(rr.converged))):.1f}%, iterations mean "
+          f"{float(np.mean(np.asarray(rr.iterations))):.1f}")
+    nb = 5 if quick else 20
+    tj.thesis_bisection(DISK, SURF, np.asarray(tg[0]))  # compile the slide
+    t0 = time.perf_counter()
+    bs = [tj.thesis_bisection(DISK, SURF, np.asarray(x)) for x in tg[:nb]]
+    tb = time.perf_counter() - t0
+    print(f"P2 baseline thesis bisection (Fig. 2.7, 0.05 mm / 0.057 deg): {nb / tb:,.2f} solves/s, converged "
+          f"{100 * np.mean([b.converged for b in bs]):.0f}%, iterations mean {np.mean([b.iterations for b in bs]):.1f}, "
+          f"integrations mean {np.mean([b.evaluations for b in bs]):.1f} (thesis: 8.6, 26)")
+    print(f"P2 ratio: table inverse / thesis bisection = {rate / (nb / tb):,.0f}x; / ratio-direct = "
+          f"{rate / (nr / tr):,.0f}x (target >= 10,000 solves/s)")
+
+
+def nonaxisymmetric_twists(n, seed=0):
+    rng = np.random.default_rng(seed)
+    v = rng.uniform(0.2, 2.0, n)
+    a = rng.uniform(-np.pi, np.pi, n)
+    w = rng.uniform(-30.0, 30.0, n)
+    return jnp.asarray(np.stack([v * np.cos(a), v * np.sin(a), w], 1)), jnp.asarray(rng.uniform(-np.pi, np.pi, n))
+
+
+def p3(quick, base=None):
+    n = 500 if quick else 2000
+    out = {}
+    for name, body in [("square", tj.rectangle(0.0762, 0.0762, 0.2051)), ("polygon", random_polygon())]:
+        tw, th = nonaxisymmetric_twists(n)
+        task = tj.SlideTask(body, SURF, rtol=1e-7, per_element_theta=True)
+        f = lambda t, h: tj.vmap_sharded(task, (t, h))["displacement"]  # noqa: E731
+        t = best_time(f, tw, th)
+        ref_task = tj.SlideTask(body, SURF, rtol=1e-12, per_element_theta=True)
+        ref = np.asarray(tj.vmap_sharded(ref_task, (tw[:200], th[:200]))["displacement"])
+        err = rel_err(np.asarray(f(tw[:200], th[:200])), ref)
+        d_task = tj.SlideTask(body, SURF, per_element_theta=True)
+        td = best_time(lambda a, b: tj.vmap_sharded(d_task, (a, b))["displacement"], tw[:500], th[:500], repeat=1)
+        out[name] = n / t
+        line = (f"P3 {name} forward slides (rtol 1e-7, {jax.local_device_count()} device(s)): {n / t:,.0f} slides/s, "
+                f"max rel. error {err:.1e} (target >= 10,000/s at <= 1e-6); default rtol 1e-10: {500 / td:,.0f}/s")
+        if base:
+            line += f"; vs diffrax disk baseline {n / t / base:,.1f}x"
+        print(line)
+    return out
+
+
+def p4(quick):
+    n = 300 if quick else 1000
+    tw, th = nonaxisymmetric_twists(n, seed=1)
+    for name, body in [("disk", DISK), ("square", tj.rectangle(0.0762, 0.0762, 0.2051))]:
+        fwd = jax.jit(jax.vmap(lambda t, h: tj.slide(body, SURF, t, h).displacement))
+        jac = jax.jit(jax.vmap(jax.jacfwd(lambda t, h: tj.slide(body, SURF, t, h).displacement)))
+        tf, tjac = best_time(fwd, tw, th), best_time(jac, tw, th)
+        print(f"P4 {name}: forward {n / tf:,.0f} slides/s, jacfwd wrt twist {n / tjac:,.0f}/s -> Jacobian costs "
+              f"{tjac / tf:.2f}x a forward slide (target <= 3x)")
+
+
+def inverse_general(quick):
+    n_each = 20 if quick else 334
+    bodies = [("square", tj.rectangle(0.0762, 0.0762, 0.2051)), ("polygon", random_polygon()),
+              ("barbell", tj.barbell(0.1, 0.1))]
+    total, conv_all, worst = 0, 0, 0.0
+    for i, (name, body) in enumerate(bodies):
+        tw, th = nonaxisymmetric_twists(n_each, seed=10 + i)
+        fwd = tj.slide(body, SURF, tw, th)
+        ok = np.asarray(fwd.converged)
+        targets, th = fwd.displacement[ok], th[ok]  # reachable targets: forward slides that converged
+        f = lambda t, h: tj.solve_slide(body, SURF, t, h)  # noqa: E731
+        t = best_time(f, targets, th, repeat=1)
+        res = f(targets, th)
+        c = np.asarray(res.converged)
+        # independent check of the converged ones by a tight direct slide
+        d = np.asarray(jax.jit(jax.vmap(lambda w, h: tj.slide(body, SURF, w, h, rtol=1e-12).displacement))(
+            res.twist0, th))
+        err = np.max(np.abs(d - np.asarray(targets)), axis=1)
+        worst = max(worst, float(np.max(err[c])) if c.any() else np.inf)
+        total += len(c)
+        conv_all += int(c.sum())
+        print(f"INV {name}: {len(c)} targets ({int((~ok).sum())} forward slides not converged, left out) in "
+              f"{t:.2f} s -> {len(c) / t:,.1f} solves/s; converged {100 * c.mean():.1f}%; max residual of converged "
+              f"(tight direct slide) {float(np.max(err[c])):.1e}; iterations mean {float(np.mean(np.asarray(res.iterations))):.1f}")
+    print(f"INV all: converged {conv_all}/{total} = {100 * conv_all / total:.2f}% (target >= 99%), "
+          f"max residual {worst:.1e} (target <= 1e-7)")
+
+
+def shard(quick):
+    rates = {}
+    for k in (1, 2):
+        env = dict(os.environ, JAX_NUM_CPU_DEVICES=str(k))
+        cmd = [sys.executable, __file__, "--only", "P3", "--json"] + (["--quick"] if quick else [])
+        out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True)
+        rates[k] = json.loads(out.stdout.strip().splitlines()[-1])
+    for name in rates[1]:
+        print(f"SHARD {name}: 1 device {rates[1][name]:,.0f} slides/s, 2 devices {rates[2][name]:,.0f} slides/s -> "
+              f"speed-up {rates[2][name] / rates[1][name]:.2f}x on {os.cpu_count()} cores")
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--only", default="P1,P2,P3,P4,INV,SHARD")
+    p.add_argument("--quick", action="store_true")
+    p.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
+    a = p.parse_args()
+    parts = a.only.split(",")
+    print(f"device: {jax.devices()[0].platform} x {jax.local_device_count()}, float64, {os.cpu_count()} cores")
+    base = None
+    if "P1" in parts:
+        base = p1(a.quick)
+    if "P2" in parts:
+        p2(a.quick)
+    if "P3" in parts:
+        rates = p3(a.quick, base)
+        if a.json:
+            print(json.dumps(rates))
+    if "P4" in parts:
+        p4(a.quick)
+    if "INV" in parts:
+        inverse_general(a.quick)
+    if "SHARD" in parts:
+        shard(a.quick)
+
+
+if __name__ == "__main__":
+    main()
