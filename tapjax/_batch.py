@@ -166,17 +166,24 @@ def _flat(tree):
     return out
 
 
-def _run_chunk(fn, chunk, n_valid, path, fmt, x64):
+def _run_chunk(fn, chunk, n_valid, path, fmt):
     """Evaluate one padded chunk and write its shard (runs in workers too)."""
-    if x64 is not None and jax.config.jax_enable_x64 != x64:
-        # a fresh worker process: match the caller's precision so results agree
-        jax.config.update("jax_enable_x64", x64)
     out = vmap_sharded(fn, chunk)
     data = {k: v[:n_valid] for k, v in _flat(out).items()}
     if path is not None:
         _write_shard(Path(path), data, fmt)
         return str(path)
     return data
+
+
+def _run_chunk_remote(blob, x64):
+    """Worker entry: set the caller's precision *before* unpickling the task and the
+    chunk (arrays unpickled under float32 would be rounded)."""
+    import pickle
+
+    if jax.config.jax_enable_x64 != x64:
+        jax.config.update("jax_enable_x64", x64)
+    return _run_chunk(*pickle.loads(blob))
 
 
 def _write_shard(path, data, fmt):
@@ -317,11 +324,14 @@ def sweep(fn, inputs, *, chunk_size: int = 4096, out_dir=None, executor=None, pr
     try:
         if executor is None:
             for i, chunk, nv, path in jobs:
-                results[i] = _run_chunk(fn, chunk, nv, path, format, None)
+                results[i] = _run_chunk(fn, chunk, nv, path, format)
                 if bar is not None:
                     bar.update(1)
         else:
-            futures = {executor.submit(_run_chunk, fn, chunk, nv, None if path is None else str(path), format, x64): i
+            import pickle
+
+            futures = {executor.submit(_run_chunk_remote,
+                                       pickle.dumps((fn, chunk, nv, None if path is None else str(path), format)), x64): i
                        for i, chunk, nv, path in jobs}
             for fut, i in futures.items():
                 results[i] = fut.result()

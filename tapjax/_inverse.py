@@ -391,7 +391,7 @@ def solve_slide(body, surface, displacement, theta0=0.0, *, method: str = "auto"
     allowed = AXISYMMETRIC_METHODS if is_axisymmetric(body) else GENERAL_METHODS
     if method not in allowed:
         kind = "axisymmetric" if is_axisymmetric(body) else type(body).__name__
-        raise ValueError(f"method for a {kind} body must be one of {allowed}, got {method!r}")
+        raise ValueError(f"method for this {kind} body must be one of {allowed}, got {method!r}")
     target = _check_target(displacement)
     theta0 = jnp.asarray(theta0, target.dtype)
     args = (float(tol), int(max_iter), float(rtol), int(max_steps), float(s_max))

@@ -2,7 +2,8 @@
 
 ``tapjax reproduce [NAME ...] [--quick] [--out DIR]`` runs the experiments in the
 repository's ``experiments/`` folder and writes their CSV/PNG files and an ``index.md``
-summary; ``tapjax slide`` simulates one slide from flags.  The CLI turns on float64.
+summary; ``tapjax slide`` simulates one slide from flags and ``tapjax solve`` finds the
+twist for a wanted displacement (exit status 3 when it did not converge).  The CLI turns on float64.
 """
 
 from __future__ import annotations
@@ -132,16 +133,32 @@ def cmd_slide(args) -> int:
     return 0 if bool(r.converged) else 3
 
 
-def build_parser():
-    p = argparse.ArgumentParser(prog="tapjax", description="Impulsive manipulation: exact Coulomb sliding in JAX.")
-    sub = p.add_subparsers(dest="command", required=True)
-    rp = sub.add_parser("reproduce", help="run the thesis experiments, write figures, CSV and index.md")
-    rp.add_argument("names", nargs="*", help="experiments to run (default: all)")
-    rp.add_argument("--quick", action="store_true", help="small grids (seconds instead of minutes)")
-    rp.add_argument("--out", default="results", help="output directory (default: results)")
-    rp.add_argument("--list", action="store_true", help="list the experiments and exit")
-    rp.set_defaults(func=cmd_reproduce)
-    sp = sub.add_parser("slide", help="simulate one slide to rest")
+def cmd_solve(args) -> int:
+    import jax.numpy as jnp
+
+    import tapjax as tj
+
+    body = _make_body(args)
+    surf = tj.Surface(args.mu, args.g, args.torque_scale)
+    r = tj.solve_slide(body, surf, jnp.asarray(args.target, dtype=float), args.theta, method=args.method,
+                       tol=args.tol)
+    w = [float(x) for x in r.twist0]
+    res = [float(x) for x in r.residual]
+    out = {"shape": args.shape, "target": args.target, "theta0": args.theta, "method": args.method,
+           "twist0": {"vx_m_s": w[0], "vy_m_s": w[1], "omega_rad_s": w[2]},
+           "converged": bool(r.converged), "residual": {"dx_m": res[0], "dy_m": res[1], "dtheta_rad": res[2]},
+           "iterations": int(r.iterations), "integrations": int(r.evaluations)}
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        print(f"{args.shape}: vx = {w[0]:.9g} m/s, vy = {w[1]:.9g} m/s, omega = {w[2]:.9g} rad/s "
+              f"({w[2] * 57.29577951308232:.6g} deg/s)")
+        print(f"converged = {bool(r.converged)}, residual = ({res[0]:.2e} m, {res[1]:.2e} m, {res[2]:.2e} rad), "
+              f"iterations = {int(r.iterations)}, integrations = {int(r.evaluations)}")
+    return 0 if bool(r.converged) else 3
+
+
+def _add_body_flags(sp):
     sp.add_argument("--shape", choices=SHAPES, default="disk")
     sp.add_argument("--radius", type=float, default=0.05, help="disk/ring/annulus outer radius [m]")
     sp.add_argument("--inner-radius", type=float, default=0.02, help="annulus inner radius [m]")
@@ -152,11 +169,33 @@ def build_parser():
     sp.add_argument("--mu", type=float, default=0.25, help="friction coefficient")
     sp.add_argument("--g", type=float, default=9.81, help="gravity [m/s^2]")
     sp.add_argument("--torque-scale", type=float, default=1.0, help="friction torque scaling factor")
-    sp.add_argument("--twist", type=float, nargs=3, metavar=("VX", "VY", "OMEGA"), required=True,
-                    help="initial velocity [m/s] and spin [rad/s]")
     sp.add_argument("--theta", type=float, default=0.0, help="initial orientation [rad]")
     sp.add_argument("--json", action="store_true", help="print JSON")
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="tapjax", description="Impulsive manipulation: exact Coulomb sliding in JAX.")
+    sub = p.add_subparsers(dest="command", required=True)
+    rp = sub.add_parser("reproduce", help="run the thesis experiments, write figures, CSV and index.md")
+    rp.add_argument("names", nargs="*", help="experiments to run (default: all)")
+    rp.add_argument("--quick", action="store_true", help="small grids (seconds instead of minutes)")
+    rp.add_argument("--out", default="results", help="output directory (default: results)")
+    rp.add_argument("--list", action="store_true", help="list the experiments and exit")
+    rp.set_defaults(func=cmd_reproduce)
+    sp = sub.add_parser("slide", help="simulate one slide to rest")
+    _add_body_flags(sp)
+    sp.add_argument("--twist", type=float, nargs=3, metavar=("VX", "VY", "OMEGA"), required=True,
+                    help="initial velocity [m/s] and spin [rad/s]")
     sp.set_defaults(func=cmd_slide)
+    vp = sub.add_parser("solve", help="the initial twist that slides a body to a wanted displacement")
+    _add_body_flags(vp)
+    vp.add_argument("--target", type=float, nargs=3, metavar=("DX", "DY", "DTHETA"), required=True,
+                    help="wanted displacement [m, m, rad]")
+    vp.add_argument("--method", default="auto",
+                    choices=("auto", "ratio", "bisection", "newton", "practical", "practical-newton"),
+                    help="solver (ratio/bisection: disks, rings, annuli; newton/practical: other shapes)")
+    vp.add_argument("--tol", type=float, default=1e-9, help="acceptance tolerance [m, rad]")
+    vp.set_defaults(func=cmd_solve)
     return p
 
 

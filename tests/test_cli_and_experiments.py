@@ -28,6 +28,25 @@ def test_slide_bad_values_give_a_message_not_a_traceback(capsys):
     assert rc == 2 and "mu must be >= 0" in err and "Traceback" not in err
 
 
+def test_solve_json_round_trips_through_slide(capsys):
+    rc = cli.main(["solve", "--shape", "disk", "--mu", "0.25", "--target", "0.1", "0.02", "1.5", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["converged"] and out["method"] == "auto"
+    tw = out["twist0"]
+    rc = cli.main(["slide", "--shape", "disk", "--mu", "0.25", "--twist", str(tw["vx_m_s"]), str(tw["vy_m_s"]),
+                   str(tw["omega_rad_s"]), "--json"])
+    d = json.loads(capsys.readouterr().out)["displacement"]
+    assert d["dx_m"] == pytest.approx(0.1, abs=1e-9) and d["dy_m"] == pytest.approx(0.02, abs=1e-9)
+    assert d["dtheta_rad"] == pytest.approx(1.5, abs=1e-9)
+
+
+def test_solve_reports_failure_in_its_exit_status(capsys):
+    rc = cli.main(["solve", "--mu", "0", "--target", "0.1", "0", "1"])  # nothing stops without friction
+    assert rc == 3 and "converged = False" in capsys.readouterr().out
+    rc = cli.main(["solve", "--shape", "disk", "--method", "newton", "--target", "0.1", "0", "1"])
+    assert rc == 2 and "method" in capsys.readouterr().err
+
+
 def test_bad_flags_exit_with_usage():
     p = subprocess.run([sys.executable, "-m", "tapjax.cli", "slide", "--twist", "1"], capture_output=True, text=True)
     assert p.returncode == 2 and "usage" in p.stderr and "Traceback" not in p.stderr
@@ -41,6 +60,17 @@ def test_reproduce_quick_writes_index_and_matches_thesis(tmp_path):
         assert name in index
         assert any((tmp_path / name).glob("*.csv")) and any((tmp_path / name).glob("*.png"))
     assert "R = 43.73 mm" in index  # Eq. 6.1 gives the thesis's 43.7 mm
+    import csv
+
+    rows = list(csv.DictReader(open(tmp_path / "inverse-bisection-vs-ratio" / "solves.csv")))
+    assert rows and all(r["ratio_converged"] == "True" for r in rows)
+    assert max(float(r["bisection_err_m"]) for r in rows) <= 0.05e-3 * 1.001  # the thesis's tolerance
+    assert max(float(r["ratio_err_m"]) for r in rows) <= 1e-9
+    rows = list(csv.DictReader(open(tmp_path / "nonaxisymmetric-inverse-methods" / "solves.csv")))
+    assert {r["method"] for r in rows} == {"newton", "practical", "practical-newton"}
+    for r in rows:  # converged means the independent tight slide meets the target
+        if r["converged"] == "True":
+            assert float(r["residual"]) <= 1e-8
     sys.path.insert(0, str(ROOT / "experiments"))
     import square_equivalent_disk as sq
 
