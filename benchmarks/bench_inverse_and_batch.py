@@ -9,7 +9,7 @@ Every figure is measured in this run, beside its baseline measured in the same r
       solves/s, convergence, round trip through an independent direct slide; baselines
       the thesis's rectangle bisection (Fig. 2.7) and the ratio method with direct
       integration.
-* P3  nonaxisymmetric forward slides (square, random convex heptagon) at rtol 1e-7,
+* P3  nonaxisymmetric forward slides (square, random convex heptagon) at rtol 1e-8,
       error against rtol 1e-12.
 * P4  ``jacfwd`` of the displacement with respect to the twist vs the forward slide.
 * INV nonaxisymmetric inverse (method "auto": practical then Newton) on targets made by
@@ -41,6 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_disk_slides import M, MU, R, diffrax_batch, random_twists  # noqa: E402
 
 SURF = tj.Surface(MU)
+P3_RTOL = 1e-8  # rtol 1e-7 errs by about 5e-6 on these slides; 1e-8 meets the 1e-6 target
 DISK = tj.disk(R, M)
 
 
@@ -142,7 +143,7 @@ def p3(quick, base=None):
     out = {}
     for name, body in [("square", tj.rectangle(0.0762, 0.0762, 0.2051)), ("polygon", random_polygon())]:
         tw, th = nonaxisymmetric_twists(n)
-        task = tj.SlideTask(body, SURF, rtol=1e-7, per_element_theta=True)
+        task = tj.SlideTask(body, SURF, rtol=P3_RTOL, per_element_theta=True)
         f = lambda t, h: tj.vmap_sharded(task, (t, h))["displacement"]  # noqa: E731
         t = best_time(f, tw, th)
         ref_task = tj.SlideTask(body, SURF, rtol=1e-12, per_element_theta=True)
@@ -151,7 +152,7 @@ def p3(quick, base=None):
         d_task = tj.SlideTask(body, SURF, per_element_theta=True)
         td = best_time(lambda a, b: tj.vmap_sharded(d_task, (a, b))["displacement"], tw[:500], th[:500], repeat=1)
         out[name] = n / t
-        line = (f"P3 {name} forward slides (rtol 1e-7, {jax.local_device_count()} device(s)): {n / t:,.0f} slides/s, "
+        line = (f"P3 {name} forward slides (rtol {P3_RTOL:g}, {jax.local_device_count()} device(s)): {n / t:,.0f} slides/s, "
                 f"max rel. error {err:.1e} (target >= 10,000/s at <= 1e-6); default rtol 1e-10: {500 / td:,.0f}/s")
         if base:
             line += f"; vs diffrax disk baseline {n / t / base:,.1f}x"
