@@ -91,7 +91,7 @@ def test_thesis_bisection_reaches_its_tolerance_and_agrees_with_the_ratio_method
     assert bool(r.converged) and np.max(np.abs(np.asarray(r.residual))) < 1e-8
 
 
-@pytest.mark.parametrize("method", ["newton", "practical", "practical-newton"])
+@pytest.mark.parametrize("method", ["newton", pytest.param("practical", marks=pytest.mark.slow), "practical-newton"])
 def test_nonaxisymmetric_methods_reach_targets_made_by_forward_slides(method):
     twists = jnp.array([[0.8, 0.3, 10.0], [1.5, -0.2, -5.0], [0.3, 0.1, 25.0]])
     theta0 = jnp.array([0.3, -1.0, 2.0])
