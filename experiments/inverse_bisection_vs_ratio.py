@@ -71,6 +71,12 @@ def run(out: Path, quick: bool = False) -> dict:
     ev_b = np.array([b.evaluations for b in bis])
     it_r = np.asarray(rat.iterations)
     ev_r = np.asarray(rat.evaluations)
+    # the starting rectangle matters (the thesis does not state its own)
+    other = {}
+    for sc in (1.0, 1.5):
+        bb = [tj.thesis_bisection(body, surf, t, bound_scale=sc) for t in tg]
+        other[sc] = (np.mean([b.iterations for b in bb]), np.mean([b.evaluations for b in bb]),
+                     np.mean([b.rectangles for b in bb]), sum(b.converged for b in bb))
     write_csv(out / "solves.csv",
               ["run", "dx_m", "dy_m", "dtheta_rad", "bisection_iterations", "bisection_integrations",
                "bisection_time_s", "bisection_err_m", "bisection_err_rad", "ratio_iterations",
@@ -91,9 +97,12 @@ def run(out: Path, quick: bool = False) -> dict:
         f"(jit(vmap) batch); accuracy max {er[0].max():.1e} m, {er[1].max():.1e} rad",
         f"the ratio method needs {ev_b.mean() / ev_r.mean():.1f}x fewer integrations for an answer "
         f"{min(eb[0].max() / max(er[0].max(), 1e-300), 1e12):.0e}x more accurate in translation",
-        "our bisection integrates more points than the thesis reports: its bounding rectangle here is "
-        "[0, v of the pure translation] x [0, omega of the pure spin], and a centre above both level "
-        "curves leaves three quadrants alive; the thesis does not state its starting rectangle",
+        "starting rectangle 1.25 x [0, v of the pure translation] x [0, omega of the pure spin] (default); "
+        + "; ".join(f"with scale {sc}: iterations {o[0]:.1f}, integrations {o[1]:.1f}, rectangles {o[2]:.1f}, "
+                    f"converged {o[3]}/{n}" for sc, o in other.items())
+        + " -- at scale 1 the solution hugs the edge v = v_T (small spin adds little translation), few "
+          "centres fall on the thin far side of the x_f curve, and rectangles below both curves keep three "
+          "quadrants alive",
     ]
     return {"thesis": THESIS, "lines": lines, "files": ["solves.csv"]}
 

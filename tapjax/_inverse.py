@@ -517,7 +517,7 @@ class BisectionResult:
 
 
 def thesis_bisection(body, surface, displacement, *, xtol: float = 0.05e-3, thtol: float = float(np.deg2rad(0.057)),
-                     max_iter: int = 60, rtol: float = DEFAULT_RTOL) -> BisectionResult:
+                     max_iter: int = 60, rtol: float = DEFAULT_RTOL, bound_scale: float = 1.25) -> BisectionResult:
     """The thesis's rectangle-elimination bisection for axisymmetric bodies (Fig. 2.7).
 
     Works in the quadrant ``v0 >= 0`` (along the wanted translation), ``omega0 >= 0``
@@ -529,7 +529,11 @@ def thesis_bisection(body, surface, displacement, *, xtol: float = 0.05e-3, thto
     mirror case).  Each round integrates the centre of every live rectangle, splits it
     in four and drops the quadrants some integrated point rules out.  The starting
     rectangle is ``[0, v_T] x [0, w_S]`` with ``v_T`` the pure translation to ``|d|``
-    and ``w_S`` the pure spin to ``|alpha|``.  Stops at the first centre within ``xtol``
+    and ``w_S`` the pure spin to ``|alpha|``, both times ``bound_scale`` (default 1.25;
+    the thesis does not state its rectangle.  The solution
+    lies inside for any scale >= 1; with scale 1 it sits close to the edge ``v = v_T``
+    when the spin is small, where few integrated points fall on the thin side of the
+    ``x_f`` curve and rectangles are eliminated slowly).  Stops at the first centre within ``xtol``
     and ``thtol`` (defaults: the thesis's 0.05 mm and 0.057 degrees).  Python loop
     over jitted slides; for the historical comparison (the thesis: 8.6 rounds and 26
     integrations on average).
@@ -556,7 +560,9 @@ def thesis_bisection(body, surface, displacement, *, xtol: float = 0.05e-3, thto
     x_unit, _ = run(1.0, 0.0)
     _, th_unit = run(0.0, 1.0)
     v_t, w_s = np.sqrt(dist / x_unit), np.sqrt(a / th_unit)
-    rects = [(0.0, v_t, 0.0, w_s)]
+    if not bound_scale >= 1.0:
+        raise ValueError(f"bound_scale must be >= 1 (the rectangle must bound the solution), got {bound_scale}")
+    rects = [(0.0, bound_scale * v_t, 0.0, bound_scale * w_s)]
     points = []  # (v, w, above_x, above_theta)
 
     def ruled_out(r):
