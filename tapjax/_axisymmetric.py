@@ -25,7 +25,7 @@ import numpy as np
 from ._bodies import AXISYMMETRIC, Annulus, Disk, Ring, radius_of_gyration
 from ._friction import axisymmetric_profile
 from ._math import safe_norm, safe_unit
-from ._sliding import _A, _B, _B_ERR, _C, slide
+from ._sliding import _rk_step, slide
 
 __all__ = ["eigendirection", "displacement_ratio", "balance", "AxisymmetricTable", "axisymmetric_table", "table_slide"]
 
@@ -278,19 +278,7 @@ def _psi_integration(body, surface, k, nodes, rtol, max_steps=20000):
         return jnp.where(near, d_s, num / jnp.where(near, 1.0, h))
 
     def step(q, y, hs):
-        ks = []
-        for j in range(7):
-            yj = y
-            for aj, kk in zip(_A[j], ks):
-                if aj != 0.0:
-                    yj = yj + hs * aj * kk
-            ks.append(rhs(q + _C[j] * hs, yj))
-        y1, err = y, jnp.zeros_like(y)
-        for bj, be, kk in zip(_B, _B_ERR, ks):
-            if bj != 0.0:
-                y1 = y1 + hs * bj * kk
-            if be != 0.0:
-                err = err + hs * be * kk
+        y1, err, _ = _rk_step(lambda qq, yy: (rhs(qq, yy), None), q, y, hs)
         return y1, err
 
     def advance(carry, target):

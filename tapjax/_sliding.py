@@ -158,23 +158,31 @@ class _Problem:
         return disp, duration, p_end
 
 
-def _dopri_step(prob, u, y, h):
-    """One Dormand-Prince 5(4) step from ``u`` to ``u - h``: new state, error, min p."""
-    ks, ps = [], []
+def _rk_step(f, x, y, h):
+    """One Dormand-Prince 5(4) step of ``dy/dx = f(x, y)[0]`` from ``x`` to ``x + h``
+    (``h`` may be negative): new state, error estimate, and the ``f(...)[1]`` of every
+    stage."""
+    ks, aux = [], []
     for j in range(7):
         yj = y
         for aj, kk in zip(_A[j], ks):
             if aj != 0.0:
-                yj = yj - h * aj * kk
-        kj, pj = prob.rhs(u - _C[j] * h, yj)
+                yj = yj + h * aj * kk
+        kj, a = f(x + _C[j] * h, yj)
         ks.append(kj)
-        ps.append(pj)
+        aux.append(a)
     y1, err = y, jnp.zeros_like(y)
     for bj, be, kk in zip(_B, _B_ERR, ks):
         if bj != 0.0:
-            y1 = y1 - h * bj * kk
+            y1 = y1 + h * bj * kk
         if be != 0.0:
-            err = err - h * be * kk
+            err = err + h * be * kk
+    return y1, err, aux
+
+
+def _dopri_step(prob, u, y, h):
+    """One step from ``u`` to ``u - h``: new state, error, min p."""
+    y1, err, ps = _rk_step(prob.rhs, u, y, -h)
     return y1, err, jnp.min(jnp.stack(ps))
 
 
