@@ -5,10 +5,15 @@ geometry -> instantaneous physics -> integration -> inverse problems -> applicat
 
 * ``_special``, ``_math`` (layer 0): elliptic integrals, safe norms, rotations.
 * ``_bodies``, ``_surface`` (layer 1): shapes, support distributions, friction parameters.
-* ``_friction`` (layer 2): the exact friction wrench for a twist.
+* ``_boundary`` (layer 1): contact points and inward normals on a body's outline.
+* ``_friction``, ``_impact``, ``_strike`` (layer 2): the exact friction wrench for a
+  twist; one frictional collision (Appendix A); strikers and collisions of bodies.
 * ``_sliding``, ``_axisymmetric`` (layer 3): slides to rest, trajectories, the reduced
   axisymmetric mechanics of thesis section 2.1.
-* ``_inverse`` (layer 4): the twist that slides a body to a wanted displacement.
+* ``_inverse``, ``_impact_inverse``, ``_cones`` (layer 4): the twist that slides a body
+  to a wanted displacement; the strike that gives a wanted impulse; what a strike can
+  produce (velocity ratios, impact cones, contact-point mapping, Ch. 3).
+* ``_impact_data`` (layer 5): loading measured impacts and fitting the impact model.
 * ``_batch`` (layer 5): sharded batches and chunked, resumable sweeps.
 
 The library never changes ``jax_enable_x64``; float64 is recommended for numerical
@@ -49,7 +54,40 @@ from ._bodies import (
     rectangle as rectangle,
     ring as ring,
 )
+from ._boundary import boundary_contact as boundary_contact, contact_normal as contact_normal
+from ._cones import (
+    ContactChoice as ContactChoice,
+    RatioSet as RatioSet,
+    contact_point_mapping as contact_point_mapping,
+    directed_ratio_set as directed_ratio_set,
+    edge_ratio_sets as edge_ratio_sets,
+    in_impact_cone as in_impact_cone,
+    velocity_ratio as velocity_ratio,
+)
 from ._friction import friction_wrench as friction_wrench
+from ._impact import (
+    IMPACT_MODES as IMPACT_MODES,
+    INVALID_IMPACT as INVALID_IMPACT,
+    RESTITUTION_LAWS as RESTITUTION_LAWS,
+    ImpactImpulse as ImpactImpulse,
+    impact_energy_change as impact_energy_change,
+    impact_impulse as impact_impulse,
+)
+from ._impact_inverse import (
+    StrikerSetting as StrikerSetting,
+    TwistSetting as TwistSetting,
+    strike_for_impulse as strike_for_impulse,
+    strike_for_twist as strike_for_twist,
+)
+from ._strike import (
+    Collision as Collision,
+    StrikeResult as StrikeResult,
+    Striker as Striker,
+    collide as collide,
+    contact_frame as contact_frame,
+    impact_parameters as impact_parameters,
+    strike as strike,
+)
 from ._sliding import (
     SlideResult as SlideResult,
     Trajectory as Trajectory,

@@ -1,0 +1,162 @@
+"""Inverse impact: the striker speed and angle of incidence for a wanted impulse
+(layer 4; thesis Appendix A.2, Tables A.2-A.4).
+
+Under A.2's assumptions (no striker spin; ``B`` independent of the angle) the initial
+velocities are ``C0 = -v cos(beta)``, ``S0 = v sin(beta)``.  Rather than transcribing
+the ranges of Tables A.2-A.4 (garbled in the text extraction), the solver uses the
+structure behind them: once the sliding sign and the mode are fixed, the impulse is a
+*linear* function of ``(C0, S0)`` (see :func:`tapjax._impact._path_impulse`).  For each
+sticking / reversed mode and each sign the 2x2 system is solved, and the candidate is
+kept only if the forward model, classifying it afresh, reproduces the wanted impulse and
+``C0 < 0``; the sliding mode (impulse ratio exactly ``+-mu_r``) is solved at the smallest
+angle that keeps sliding throughout.  Impulses with ``|Px/Py| > mu_r`` (outside the
+friction cone) or ``Py <= 0`` are reported as not producible (``feasible = False``,
+NaN speed and angle).  Tables A.2-A.4 follow as a by-product and are reproduced by the
+tests (mode of each impulse ratio).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from ._bodies import check_body
+from ._impact import (
+    C_REVERSED, C_STICKING, R_REVERSED, R_STICKING, SLIDING, _broadcast_float, _classify, _impulse_core,
+    _path_impulse, _sdiv, check_impact_input, check_law,
+)
+from ._math import cross2
+from ._strike import _check_striker, _compliance, _twist, _vec2, contact_frame
+
+__all__ = ["StrikerSetting", "TwistSetting", "strike_for_impulse", "strike_for_twist"]
+
+_CONSISTENT = 1e-10  # relative impulse mismatch accepted as "the same impulse"
+
+
+class StrikerSetting(NamedTuple):
+    """``speed`` [m/s] and ``incidence`` [rad, CCW from the inward normal] of the striker,
+    the impact ``mode`` it produces, ``feasible`` (False: the impulse lies outside the
+    friction cone, or is not a compressive impulse), the initial ``C0``, ``S0``, and
+    ``residual``: relative mismatch of the forward impulse (a self-check, ~1e-16)."""
+
+    speed: jax.Array
+    incidence: jax.Array
+    mode: jax.Array
+    feasible: jax.Array
+    C0: jax.Array
+    S0: jax.Array
+    residual: jax.Array
+
+
+def _linear_candidate(B1, B2, B3, Px, Py, mu, e, s, sliding, c_phase, stick, newton):
+    flags = (s, sliding, c_phase, stick)
+    one, zero = jnp.ones_like(Px), jnp.zeros_like(Px)
+    a11, a21 = _path_impulse(B1, B2, B3, one, zero, mu, e, *flags, newton)  # d(Px, Py)/dC0
+    a12, a22 = _path_impulse(B1, B2, B3, zero, one, mu, e, *flags, newton)  # d(Px, Py)/dS0
+    det = a11 * a22 - a12 * a21
+    C0 = _sdiv(a22 * Px - a12 * Py, det)
+    S0 = _sdiv(a11 * Py - a21 * Px, det)
+    return C0, S0
+
+
+def _sliding_candidate(B1, B2, B3, Px, Py, mu, e):
+    s = jnp.where(Px > 0, -1.0, 1.0)
+    a = mu * B1 + s * B3
+    b = B2 + s * mu * B3
+    C0 = -_sdiv(b * Py, 1.0 + e)
+    S_min = _sdiv((1.0 + e) * (-C0) * a, b)
+    return C0, s * jnp.maximum(S_min, 0.0)
+
+
+def _solve(B1, B2, B3, Px, Py, mu, e, newton):
+    candidates = [_sliding_candidate(B1, B2, B3, Px, Py, mu, e)]
+    t, f = jnp.ones_like(Px, dtype=bool), jnp.zeros_like(Px, dtype=bool)
+    for s in (1.0, -1.0):
+        sv = jnp.full_like(Px, s)
+        for c_phase in (t, f):
+            for stick in (t, f):
+                candidates.append(_linear_candidate(B1, B2, B3, Px, Py, mu, e, sv, f, c_phase, stick, newton))
+    scale = jnp.sqrt(Px * Px + Py * Py)
+    best = None
+    for C0, S0 in candidates:
+        C0s = jnp.where(C0 < 0, C0, -1.0)
+        qx, qy, mode = _impulse_core(B1, B2, B3, C0s, S0, mu, e, newton)
+        res = jnp.sqrt((qx - Px) ** 2 + (qy - Py) ** 2) / jnp.where(scale > 0, scale, 1.0)
+        ok = (C0 < 0) & jnp.isfinite(res) & (res <= _CONSISTENT)
+        speed = jnp.sqrt(C0 * C0 + S0 * S0)
+        cand = (ok, speed, C0, S0, mode, res)
+        if best is None:
+            best = cand
+        else:
+            take = cand[0] & (~best[0] | (cand[1] < best[1]))
+            best = tuple(jnp.where(take, c, b_) for c, b_ in zip(cand, best))
+    return best
+
+
+def strike_for_impulse(B1, B2, B3, Px, Py, mu_r, e, *, law="poisson") -> StrikerSetting:
+    """Striker speed and angle of incidence that produce impulse ``(Px, Py)`` (contact
+    frame, on the object) at a contact of compliance ``B1, B2, B3``.
+
+    Any impulse with ``Py > 0`` and ``|Px| <= mu_r Py`` is producible (Appendix A.2);
+    others give ``feasible = False`` and NaN speed/incidence (never an error, so it can
+    be used inside planners under ``vmap``).  Where several settings produce the
+    impulse (a sliding-mode impulse on the cone's edge, reached from every steeper
+    angle) the slowest is returned.  Invalid ``B``, ``mu_r`` or ``e`` raise
+    ``ValueError`` when concrete.  Elementwise over broadcast arrays; ``jit``/``vmap``;
+    the result is piecewise smooth in the impulse (``jacfwd`` works inside a mode).
+    """
+    law = check_law(law)
+    B1, B2, B3, Px, Py, mu, e = _broadcast_float(B1, B2, B3, Px, Py, mu_r, e)
+    check_impact_input(B1, B2, B3, -jnp.ones_like(B1), jnp.zeros_like(B1), mu, e)
+    in_cone = (Py > 0) & (jnp.abs(Px) <= mu * Py * (1.0 + 1e-12)) & jnp.isfinite(Px) & jnp.isfinite(Py)
+    safe_Py = jnp.where(in_cone, Py, 1.0)
+    safe_Px = jnp.where(in_cone, jnp.clip(Px, -mu * safe_Py, mu * safe_Py), 0.0)
+    ok, speed, C0, S0, mode, res = _solve(B1, B2, B3, safe_Px, safe_Py, mu, e, law == "newton")
+    feasible = in_cone & ok
+    nan = jnp.nan
+    incidence = jnp.arctan2(S0, -C0)
+    return StrikerSetting(
+        jnp.where(feasible, speed, nan), jnp.where(feasible, incidence, nan),
+        jnp.where(feasible, mode, -1), feasible,
+        jnp.where(feasible, C0, nan), jnp.where(feasible, S0, nan), jnp.where(feasible, res, nan))
+
+
+class TwistSetting(NamedTuple):
+    """:func:`strike_for_twist` result: the :class:`StrikerSetting` fields plus the
+    ``impulse`` (body frame) and ``omega_residual`` = wanted omega minus the omega the
+    impulse at this contact gives [rad/s] (nonzero: the twist is not producible here)."""
+
+    speed: jax.Array
+    incidence: jax.Array
+    mode: jax.Array
+    feasible: jax.Array
+    impulse: jax.Array
+    omega_residual: jax.Array
+
+
+def strike_for_twist(body, striker, *, contact, normal, twist, mu_r, e, law="poisson", rtol=1e-9) -> TwistSetting:
+    """How to strike a body at rest at ``contact`` (inward ``normal``) so that it leaves
+    with ``twist`` ``(vx, vy, omega)`` (body frame).
+
+    The impulse is ``P = M v``; the contact fixes ``omega = (c x P)_z / I`` (Eq. 3.2), so
+    ``feasible`` also requires the wanted spin to match within ``rtol`` (relative to
+    ``|v| M |c| / I``).  Use :func:`tapjax.contact_point_mapping` to find the contact
+    for a wanted spin.  ``jit``/``vmap``.
+    """
+    check_body(body)
+    _check_striker(striker)
+    contact = _vec2("contact", contact)
+    tw = _twist("twist", twist)
+    t, n = contact_frame(normal)
+    P = body.mass * tw[:2]
+    omega = cross2(contact, P) / body.inertia
+    scale = jnp.sqrt(jnp.sum(P * P)) * jnp.sqrt(jnp.sum(contact * contact)) / body.inertia
+    resid = tw[2] - omega
+    B1, B2, B3 = _compliance(body.mass, body.inertia, contact, t, n, striker)
+    st = strike_for_impulse(B1, B2, B3, jnp.sum(P * t), jnp.sum(P * n), mu_r, e, law=law)
+    ok = st.feasible & (jnp.abs(resid) <= rtol * (scale + jnp.abs(tw[2])) + 1e-300)
+    nan = jnp.nan
+    return TwistSetting(jnp.where(ok, st.speed, nan), jnp.where(ok, st.incidence, nan),
+                        jnp.where(ok, st.mode, -1), ok, P, resid)
