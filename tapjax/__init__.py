@@ -72,6 +72,16 @@ from ._impact import (
     ImpactImpulse as ImpactImpulse,
     impact_energy_change as impact_energy_change,
     impact_impulse as impact_impulse,
+    tangential_restitution_impulse as tangential_restitution_impulse,
+)
+from ._impact_data import (
+    ImpactData as ImpactData,
+    ImpactFit as ImpactFit,
+    fit_impact_model as fit_impact_model,
+    impact_data_from_arrays as impact_data_from_arrays,
+    load_impact_dataset as load_impact_dataset,
+    predict_impulses as predict_impulses,
+    relative_impulse_error as relative_impulse_error,
 )
 from ._impact_inverse import (
     StrikerSetting as StrikerSetting,

@@ -73,6 +73,7 @@ __all__ = [
     "ImpactImpulse",
     "impact_impulse",
     "impact_energy_change",
+    "tangential_restitution_impulse",
 ]
 
 IMPACT_MODES = ("sliding", "R-sticking", "C-sticking", "R-reversed sliding", "C-reversed sliding")
@@ -245,3 +246,46 @@ def impact_energy_change(B1, B2, B3, C0, S0, Px, Py):
     """Kinetic-energy change of object plus striker caused by impulse ``(Px, Py)`` [J]:
     ``(S0, C0).P + P.W.P / 2`` with ``W = [[B1, -B3], [-B3, B2]]`` (negative = dissipated)."""
     return S0 * Px + C0 * Py + 0.5 * (B1 * Px * Px - 2.0 * B3 * Px * Py + B2 * Py * Py)
+
+
+def tangential_restitution_impulse(B1, B2, B3, C0, S0, mu_r, e, e_t) -> ImpactImpulse:
+    """End-state impulse with Newton's normal and a tangential restitution law, capped by
+    Coulomb friction (the three-parameter model of Walton, 1993, used in granular
+    dynamics); *not* Routh's impulse-path model of :func:`impact_impulse`.
+
+    Unless capped, the collision ends with ``C = -e C0`` and ``S = -e_t S0``
+    (``e_t`` in ``[-1, 1]``: ``0`` stops the slip -- with the cap this is the
+    velocity-level LCP model of Anitescu-Potra with Newton restitution; ``-1`` leaves the
+    contact's slip velocity unchanged), i.e. ``P = W^-1 (-(1 + e_t) S0, -(1 + e) C0)``.
+    If that impulse leaves the friction cone, the tangential impulse is held on the
+    cone's edge in the same direction, ``Px = sign mu_r Py``, and ``Py`` restores
+    ``C = -e C0``.  ``mode``: 0 when capped (sliding), 2 otherwise; ``-1`` (NaN impulse)
+    also when the cap would need ``B2 - sign mu_r B3 <= 0`` (no solution).
+
+    Offered because it fits measured impacts better (``tapjax reproduce impact-dataset``);
+    unlike Poisson's law it can gain energy (when ``B3 S0`` is large against
+    ``B1 (1 - e) |C0|``); check with :func:`impact_energy_change`.  Same conventions,
+    validation and AD support as :func:`impact_impulse`; ``e_t`` outside ``[-1, 1]``
+    raises ``ValueError`` when concrete.
+    """
+    args = _broadcast_float(B1, B2, B3, C0, S0, mu_r, e, e_t)
+    check_impact_input(*args[:7])
+    ce = _concrete(args[7])
+    if ce is not None and (not np.all(np.isfinite(ce)) or np.any(np.abs(ce) > 1)):
+        raise ValueError(f"e_t (tangential restitution) must lie in [-1, 1], got {ce}")
+    valid = _valid_mask(*args[:7]) & (jnp.abs(args[7]) <= 1)
+    B1, B2, B3, C0, S0, mu, e, et = [jnp.where(valid, a, d) for a, d in
+                                     zip(args, (1.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.5, 0.0))]
+    det = B1 * B2 - B3 * B3
+    rs, rc = -(1.0 + et) * S0, -(1.0 + e) * C0
+    Pt = (B2 * rs + B3 * rc) / det
+    Pn = (B3 * rs + B1 * rc) / det
+    sgn = jnp.where(Pt >= 0, 1.0, -1.0)
+    Pn_cap = rc / (B2 - sgn * mu * B3)
+    inside = jnp.abs(Pt) <= mu * Pn
+    valid = valid & (inside | (B2 - sgn * mu * B3 > 0))  # else the capped problem has no solution
+    Px = jnp.where(inside, Pt, sgn * mu * Pn_cap)
+    Py = jnp.where(inside, Pn, Pn_cap)
+    mode = jnp.where(inside, C_STICKING, SLIDING).astype(jnp.int32)
+    nan = jnp.nan
+    return ImpactImpulse(jnp.where(valid, Px, nan), jnp.where(valid, Py, nan), jnp.where(valid, mode, INVALID_IMPACT))
