@@ -299,12 +299,12 @@ def _fit_scan(theta0, B1, B2, B3, C0, S0, P_true, v_ref, variant, restitution, s
     import optax
 
     opt = optax.adam(learning_rate)
-    norm = jnp.linalg.norm(P_true, axis=-1)
+    norm2 = jnp.sum(P_true * P_true, axis=-1)
 
     def loss(theta):
         P = _impulses(theta, variant, restitution, B1, B2, B3, C0, S0, v_ref)
-        err = jnp.linalg.norm(P - P_true, axis=-1) / norm
-        return jnp.mean(jnp.sqrt(err * err + 1e-4))
+        err2 = jnp.sum((P - P_true) ** 2, axis=-1) / norm2  # no norm: its gradient at 0 is NaN
+        return jnp.mean(jnp.sqrt(err2 + 1e-4))
 
     vg = jax.value_and_grad(loss)
 
