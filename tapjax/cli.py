@@ -2,8 +2,10 @@
 
 ``tapjax reproduce [NAME ...] [--quick] [--out DIR]`` runs the experiments in the
 repository's ``experiments/`` folder and writes their CSV/PNG files and an ``index.md``
-summary; ``tapjax slide`` simulates one slide from flags and ``tapjax solve`` finds the
-twist for a wanted displacement (exit status 3 when it did not converge).  The CLI turns on float64.
+summary; ``tapjax slide`` simulates one slide from flags, ``tapjax solve`` finds the
+twist for a wanted displacement (exit status 3 when it did not converge), ``tapjax
+strike`` resolves one strike and ``tapjax fit-impacts`` fits the impact model to logged
+impacts (exit status 3 when the fit did not converge).  The CLI turns on float64.
 """
 
 from __future__ import annotations
@@ -158,6 +160,75 @@ def cmd_solve(args) -> int:
     return 0 if bool(r.converged) else 3
 
 
+def cmd_strike(args) -> int:
+    import math
+
+    import tapjax as tj
+
+    body = _make_body(args)
+    if args.striker == "sphere":
+        striker = tj.Striker.sphere(args.striker_mass, args.striker_radius)
+    elif args.striker == "rod":
+        striker = tj.Striker.rod(args.striker_mass)
+    else:
+        striker = tj.Striker.fixed()
+    if args.contact is None:
+        s = args.boundary if args.boundary is not None else (math.pi if args.shape in ("disk", "ring", "annulus") else 3.5)
+        contact, normal = tj.boundary_contact(body, s)
+    else:
+        contact = args.contact
+        normal = args.normal if args.normal is not None else tj.contact_normal(body, contact)
+    r = tj.strike(body, striker, contact=contact, normal=normal, speed=args.speed,
+                  incidence=math.radians(args.incidence), mu_r=args.mu_r, e=args.e, law=args.law)
+    tw = [float(x) for x in r.twist]
+    mode = tj.IMPACT_MODES[int(r.mode)]
+    out = {"shape": args.shape, "contact_m": [float(x) for x in contact], "normal": [float(x) for x in normal],
+           "twist0": {"vx_m_s": tw[0], "vy_m_s": tw[1], "omega_rad_s": tw[2]},
+           "impulse_Ns": [float(x) for x in r.impulse], "mode": mode}
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        print(f"{args.shape} struck at ({out['contact_m'][0]:.6g}, {out['contact_m'][1]:.6g}) m: "
+              f"vx = {tw[0]:.9g} m/s, vy = {tw[1]:.9g} m/s, omega = {tw[2]:.9g} rad/s ({math.degrees(tw[2]):.6g} deg/s)")
+        print(f"impulse = ({out['impulse_Ns'][0]:.6g}, {out['impulse_Ns'][1]:.6g}) N s, mode = {mode}")
+    return 0
+
+
+def cmd_fit_impacts(args) -> int:
+    import numpy as np
+
+    import tapjax as tj
+
+    try:
+        data = tj.load_impact_dataset(args.path, mass=args.mass, radius_of_gyration=args.radius_of_gyration)
+    except FileNotFoundError as exc:
+        print(f"tapjax fit-impacts: {exc}", file=sys.stderr)
+        return 2
+    N = len(data.C0)
+    order = np.random.default_rng(args.seed).permutation(N)
+    n_test = int(round(args.holdout * N))
+    test, train = order[:n_test], order[n_test:]
+    fit = tj.fit_impact_model(data, args.variant, args.restitution, indices=train, steps=args.steps)
+    out = {"impacts": N, "excluded_not_approaching": data.excluded.tolist(), "variant": args.variant,
+           "restitution": args.restitution, "params": fit.params, "converged": fit.converged,
+           "train_median_rel_error": fit.train_median, "train_size": int(train.size), "heldout_size": int(test.size)}
+    if test.size:
+        err = tj.relative_impulse_error(tj.predict_impulses(fit, data, test), data.P_true[test])
+        out["heldout_median_rel_error"] = float(np.median(err))
+        out["published_heldout_median_rel_error"] = {
+            k: float(np.median(tj.relative_impulse_error(v[test], data.P_true[test]))) for k, v in data.published.items()}
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        print(f"{N} impacts ({len(data.excluded)} excluded as not approaching); fitted {args.variant}/"
+              f"{args.restitution} on {train.size}: " + ", ".join(f"{k} = {v:.6g}" for k, v in fit.params.items()))
+        print(f"converged = {fit.converged}; median relative impulse error: train {fit.train_median:.4f}"
+              + (f", held-out ({test.size}) {out['heldout_median_rel_error']:.4f}" if test.size else ""))
+        for k, v in sorted(out.get("published_heldout_median_rel_error", {}).items(), key=lambda t: t[1]):
+            print(f"  published {k}: {v:.4f} on the same held-out impacts")
+    return 0 if fit.converged else 3
+
+
 def _add_body_flags(sp):
     sp.add_argument("--shape", choices=SHAPES, default="disk")
     sp.add_argument("--radius", type=float, default=0.05, help="disk/ring/annulus outer radius [m]")
@@ -196,6 +267,35 @@ def build_parser():
                     help="solver (ratio/bisection: disks, rings, annuli; newton/practical: other shapes)")
     vp.add_argument("--tol", type=float, default=1e-9, help="acceptance tolerance [m, rad]")
     vp.set_defaults(func=cmd_solve)
+    kp = sub.add_parser("strike", help="the initial twist a strike gives a body at rest (Appendix A)")
+    _add_body_flags(kp)
+    kp.add_argument("--striker", choices=("sphere", "rod", "fixed"), default="sphere")
+    kp.add_argument("--striker-mass", type=float, default=0.0293, help="[kg] (wrecking ball 0.0293, rod 0.1138)")
+    kp.add_argument("--striker-radius", type=float, default=0.0127, help="sphere radius [m]")
+    kp.add_argument("--contact", type=float, nargs=2, metavar=("X", "Y"), help="contact point, body frame [m]")
+    kp.add_argument("--normal", type=float, nargs=2, metavar=("NX", "NY"),
+                    help="inward normal (default: the boundary's at the contact)")
+    kp.add_argument("--boundary", type=float, help="boundary parameter instead of --contact (circle: angle [rad]; "
+                    "polygon: edge index + fraction)")
+    kp.add_argument("--speed", type=float, required=True, help="striker speed [m/s]")
+    kp.add_argument("--incidence", type=float, default=0.0, help="angle of incidence [deg], CCW from the inward normal")
+    kp.add_argument("--mu-r", type=float, default=0.2, help="striker-object friction")
+    kp.add_argument("--e", type=float, default=0.5, help="coefficient of restitution")
+    kp.add_argument("--law", choices=("poisson", "newton"), default="poisson")
+    kp.set_defaults(func=cmd_strike)
+    fp = sub.add_parser("fit-impacts", help="fit mu_r and e to measured impacts (MIT planar-impact layout or .npz)")
+    fp.add_argument("path", nargs="?", default=None,
+                    help="folder with data_ellipse.mat + p_true_data.mat (+ p_models.mat), or an .npz with n, d, "
+                         "qdot_pre, p_true (default: ../shared/data/mit-planar-impact)")
+    fp.add_argument("--variant", default="tangential", choices=("poisson", "newton", "lcp", "tangential"))
+    fp.add_argument("--restitution", default="power", choices=("constant", "power"))
+    fp.add_argument("--mass", type=float, default=0.0364, help="object mass [kg] (MIT ellipse 0.0364)")
+    fp.add_argument("--radius-of-gyration", type=float, default=0.0192, help="[m] (MIT ellipse 0.0192)")
+    fp.add_argument("--holdout", type=float, default=0.3, help="fraction held out for scoring (0: fit on all)")
+    fp.add_argument("--seed", type=int, default=0)
+    fp.add_argument("--steps", type=int, default=1500, help="optimiser steps")
+    fp.add_argument("--json", action="store_true", help="print JSON")
+    fp.set_defaults(func=cmd_fit_impacts)
     return p
 
 
