@@ -84,7 +84,9 @@ from ._impact_data import (
     relative_impulse_error as relative_impulse_error,
 )
 from ._impact_inverse import (
+    ModeRanges as ModeRanges,
     StrikerSetting as StrikerSetting,
+    impact_mode_ranges as impact_mode_ranges,
     TwistSetting as TwistSetting,
     strike_for_impulse as strike_for_impulse,
     strike_for_twist as strike_for_twist,

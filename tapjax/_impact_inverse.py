@@ -30,24 +30,31 @@ from ._impact import (
 from ._math import cross2
 from ._strike import _check_striker, _compliance, _twist, _vec2, contact_frame
 
-__all__ = ["StrikerSetting", "TwistSetting", "strike_for_impulse", "strike_for_twist"]
+__all__ = ["StrikerSetting", "TwistSetting", "ModeRanges", "impact_mode_ranges", "strike_for_impulse",
+           "strike_for_twist"]
 
 _CONSISTENT = 1e-10  # relative impulse mismatch accepted as "the same impulse"
 
 
 class StrikerSetting(NamedTuple):
-    """``speed`` [m/s] and ``incidence`` [rad, CCW from the inward normal] of the striker,
-    the impact ``mode`` it produces, ``feasible`` (False: the impulse lies outside the
-    friction cone, or is not a compressive impulse), the initial ``C0``, ``S0``, and
-    ``residual``: relative mismatch of the forward impulse (a self-check, ~1e-16)."""
+    """``(speed, incidence, mode, feasible)``: the striker's speed [m/s] and angle of
+    incidence [rad, CCW from the inward normal], the impact mode it produces, and
+    ``feasible`` (False: the impulse lies outside the friction cone or is not
+    compressive; speed and incidence are then NaN).  ``C0``/``S0`` give the initial
+    compression and sliding velocities (Eqs. A.32-A.33)."""
 
     speed: jax.Array
     incidence: jax.Array
     mode: jax.Array
     feasible: jax.Array
-    C0: jax.Array
-    S0: jax.Array
-    residual: jax.Array
+
+    @property
+    def C0(self):
+        return -self.speed * jnp.cos(self.incidence)
+
+    @property
+    def S0(self):
+        return self.speed * jnp.sin(self.incidence)
 
 
 def _linear_candidate(B1, B2, B3, Px, Py, mu, e, s, sliding, c_phase, stick, newton):
@@ -117,10 +124,8 @@ def strike_for_impulse(B1, B2, B3, Px, Py, mu_r, e, *, law="poisson") -> Striker
     feasible = in_cone & ok
     nan = jnp.nan
     incidence = jnp.arctan2(S0, -C0)
-    return StrikerSetting(
-        jnp.where(feasible, speed, nan), jnp.where(feasible, incidence, nan),
-        jnp.where(feasible, mode, -1), feasible,
-        jnp.where(feasible, C0, nan), jnp.where(feasible, S0, nan), jnp.where(feasible, res, nan))
+    return StrikerSetting(jnp.where(feasible, speed, nan), jnp.where(feasible, incidence, nan),
+                          jnp.where(feasible, mode, -1), feasible)
 
 
 class TwistSetting(NamedTuple):
@@ -160,3 +165,57 @@ def strike_for_twist(body, striker, *, contact, normal, twist, mu_r, e, law="poi
     nan = jnp.nan
     return TwistSetting(jnp.where(ok, st.speed, nan), jnp.where(ok, st.incidence, nan),
                         jnp.where(ok, st.mode, -1), ok, P, resid)
+
+
+class ModeRanges(NamedTuple):
+    """Angles of incidence [rad] at which the mode changes, for ``S0 > 0`` (positive
+    angles; the ``S0 < 0`` side is ``minus``), Tables A.2-A.4:
+
+    ``0 < beta < c_to_r``: the slip stops in compression (C-sticking / C-reversed);
+    ``c_to_r < beta < r_to_sliding``: it stops in restitution (R-modes);
+    ``beta > r_to_sliding``: sliding throughout.  ``pi/2`` where a boundary does not
+    exist (``mu_r B1 + s B3 <= 0``: sliding from any angle).  ``sticks``: whether the
+    stopped modes stick (``|B3| <= mu_r B1``) or reverse.  ``ratio_*``: the impulse ratios
+    ``Px/Py`` at the boundaries (the ranges of the tables' last column).
+    """
+
+    c_to_r: jax.Array
+    r_to_sliding: jax.Array
+    c_to_r_minus: jax.Array
+    r_to_sliding_minus: jax.Array
+    sticks: jax.Array
+    ratio_c_to_r: jax.Array
+    ratio_r_to_sliding: jax.Array
+    ratio_c_to_r_minus: jax.Array
+    ratio_r_to_sliding_minus: jax.Array
+
+
+def impact_mode_ranges(B1, B2, B3, mu_r, e, *, law="poisson") -> ModeRanges:
+    """Mode boundaries in the angle of incidence for a contact (Tables A.2-A.4, derived).
+
+    With ``C0 = -v cos(beta)``, ``S0 = v sin(beta)`` the classification quantities are
+    ``Pd = v |sin beta| b`` and ``Pq = v cos(beta) a`` (``a = mu_r B1 + s B3``,
+    ``b = B2 + s mu_r B3``), so the boundaries are ``tan(beta) = a/b`` (``Pd = Pq``) and
+    ``tan(beta) = (1 + e) a / b`` (``Pd = (1 + e) Pq``), e.g. Table A.2's
+    ``atan[(1 + e)(mu_r B1 - B3)/(B2 - mu_r B3)]`` for ``s = -1``.
+    """
+    law = check_law(law)
+    B1, B2, B3, mu, e = _broadcast_float(B1, B2, B3, mu_r, e)
+    check_impact_input(B1, B2, B3, -jnp.ones_like(B1), jnp.zeros_like(B1), mu, e)
+    half_pi = jnp.pi / 2
+    out = []
+    for s in (1.0, -1.0):
+        a = mu * B1 + s * B3
+        b = B2 + s * mu * B3
+        exists = a > 0
+        bb = jnp.where(b > 0, b, 1.0)
+        c_to_r = jnp.where(exists, jnp.where(b > 0, jnp.arctan(a / bb), half_pi), 0.0)
+        r_to_s = jnp.where(exists, jnp.where(b > 0, jnp.arctan((1 + e) * a / bb), half_pi), 0.0)
+        out.append((c_to_r, r_to_s))
+    ratios = []
+    for (c_to_r, r_to_s), s in zip(out, (1.0, -1.0)):
+        for beta in (c_to_r, r_to_s):
+            bq = jnp.clip(beta, 0.0, half_pi * (1 - 1e-9))
+            px, py, _ = _impulse_core(B1, B2, B3, -jnp.cos(bq), s * jnp.sin(bq), mu, e, law == "newton")
+            ratios.append(px / py)
+    return ModeRanges(out[0][0], out[0][1], -out[1][0], -out[1][1], jnp.abs(B3) <= mu * B1, *ratios)

@@ -106,3 +106,32 @@ def test_inverse_under_jit_vmap_and_jacfwd():
     fd = (tj.strike_for_impulse(3.0, 2.0, 0.5, 0.05 + h, 1.0, 0.4, 0.6).speed
           - tj.strike_for_impulse(3.0, 2.0, 0.5, 0.05 - h, 1.0, 0.4, 0.6).speed) / (2 * h)
     np.testing.assert_allclose(g, fd, rtol=1e-6)
+
+
+def test_mode_ranges_tables_A2_A3():
+    """impact_mode_ranges: the forward model's mode inside each range of incidence."""
+    rng = np.random.default_rng(21)
+    checked = 0
+    for _ in range(300):
+        B1, B2 = rng.uniform(0.2, 4, 2)
+        B3 = rng.uniform(-1, 1) * np.sqrt(B1 * B2) * rng.uniform(0, 0.99)
+        mu, e = rng.uniform(0.05, 1.2), rng.uniform(0, 1)
+        m = tj.impact_mode_ranges(B1, B2, B3, mu, e)
+        stop = "sticking" if bool(m.sticks) else "reversed sliding"
+        for sign, c_to_r, r_to_s in ((1, float(m.c_to_r), float(m.r_to_sliding)),
+                                     (-1, -float(m.c_to_r_minus), -float(m.r_to_sliding_minus))):
+            probes = []
+            if c_to_r > 1e-6:
+                probes.append((c_to_r / 2, f"C-{stop}"))
+            if r_to_s - c_to_r > 1e-6:
+                probes.append(((c_to_r + r_to_s) / 2, f"R-{stop}"))
+            if r_to_s < 1.45:
+                probes.append((r_to_s + 0.05, "sliding"))
+            for beta, want in probes:
+                mode = tj.impact_impulse(B1, B2, B3, -np.cos(beta), sign * np.sin(beta), mu, e).mode
+                assert tj.IMPACT_MODES[int(mode)] == want, (B1, B2, B3, mu, e, sign, beta, want)
+                checked += 1
+        beta = float(m.r_to_sliding)
+        if 0 < beta < 1.5:  # at the sliding boundary the impulse ratio is the cone's edge
+            np.testing.assert_allclose(float(m.ratio_r_to_sliding), -mu, rtol=1e-9)
+    assert checked > 500
