@@ -67,15 +67,25 @@ def bench_imp(quick):
     from reference_impact import trace_impulse
 
     t0 = time.perf_counter()
-    for i in range(m):
-        trace_impulse(*[h[i] for h in host])
+    traced = [trace_impulse(*[h[i] for h in host]) for i in range(m)]
     t_trace = (time.perf_counter() - t0) / m
+    out = f(*args)
+    Px, Py, mode = (np.asarray(a[:m]) for a in out)
+    ref = np.asarray(traced)
+    scale = np.max(np.abs(ref[:, :2]), axis=1)
+    err = np.max(np.abs(np.stack([Px, Py], 1) - ref[:, :2]), axis=1) / scale
+    B1, B2, B3, C0, S0 = (np.asarray(a) for a in args[:5])
+    dE = np.asarray(tj.impact_energy_change(*args[:5], out.Px, out.Py))
+    ke = C0**2 / B2 + S0**2 / B1
+    gains = int(np.sum(dE > 1e-12 * ke))
     rate = n / t
     print(f"IMP impact_impulse, batch of {n:,} (modes {counts.tolist()}): {rate:,.0f} impacts/s "
           f"({1e9 * t / n:.1f} ns each)")
     print(f"    baseline one jitted call per impact: {1 / t_loop:,.0f} impacts/s -> batch is {rate * t_loop:,.0f}x")
     print(f"    baseline exact path tracer (pure Python, Fraction): {1 / t_trace:,.0f} impacts/s -> "
           f"{rate * t_trace:,.0f}x")
+    print(f"    accuracy vs the exact tracer on {m} cases: max rel. error {np.max(err):.1e}, modes agree "
+          f"{int(np.sum(mode == ref[:, 2]))}/{m}; kinetic energy increased (Poisson) in {gains} of {n:,} impacts")
 
 
 def bench_str(quick):

@@ -47,7 +47,7 @@ import jax.numpy as jnp
 
 from . import _special as sp
 from ._bodies import Annulus, Disk, Points, Polygon, PressureMap, Ring, check_body, fan_quadrature
-from ._math import cross2, perp, rotate, safe_norm, safe_unit
+from ._math import check_twist, cross2, perp, rotate, safe_norm, safe_unit
 
 __all__ = ["friction_wrench", "unit_loads", "disk_profile", "ring_profile"]
 
@@ -207,18 +207,6 @@ def unit_loads(body, v, omega):
         return _point_loads(body.points, body.weights * body.mass, v, omega)
     check_body(body)
     raise TypeError(type(body).__name__)
-
-
-def check_twist(twist, name="twist"):
-    twist = jnp.asarray(twist)
-    if not jnp.issubdtype(twist.dtype, jnp.floating):
-        twist = twist.astype(jnp.result_type(float))
-    if twist.shape != (3,):
-        raise ValueError(
-            f"{name} must have shape (3,) = (vx, vy, omega); got {twist.shape} "
-            "(use jax.vmap for batches)"
-        )
-    return twist
 
 
 def friction_wrench(body, surface, twist, theta=0.0):

@@ -33,6 +33,19 @@ def safe_div(num, den, fallback=0.0):
     return jnp.where(ok, num / jnp.where(ok, den, 1.0), fallback)
 
 
+def check_twist(twist, name="twist"):
+    """A float ``(vx, vy, omega)`` array; ``ValueError`` naming ``name`` for any other shape."""
+    twist = jnp.asarray(twist)
+    if not jnp.issubdtype(twist.dtype, jnp.floating):
+        twist = twist.astype(jnp.result_type(float))
+    if twist.shape != (3,):
+        raise ValueError(
+            f"{name} must have shape (3,) = (vx, vy, omega); got {twist.shape} "
+            "(use jax.vmap for batches)"
+        )
+    return twist
+
+
 def cross2(a, b):
     """z component of the cross product of planar vectors (last axis of size 2)."""
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]

@@ -44,8 +44,8 @@ import numpy as np
 from jax.custom_derivatives import SymbolicZero
 
 from ._bodies import AXISYMMETRIC, Points, PressureMap, check_body, radius_of_gyration
-from ._friction import check_twist, friction_wrench
-from ._math import perp, rotate, safe_norm
+from ._friction import friction_wrench
+from ._math import check_twist, perp, rotate, safe_norm
 
 __all__ = ["SlideResult", "slide", "Trajectory", "slide_trajectory"]
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from ._bodies import _concrete, check_body
 from ._impact import ImpactImpulse, _broadcast_float, check_law, impact_impulse
-from ._math import cross2, perp, rotate, safe_unit
+from ._math import check_twist, cross2, perp, rotate, safe_unit
 
 __all__ = ["Striker", "impact_parameters", "contact_frame", "collide", "strike", "Collision", "StrikeResult"]
 
@@ -188,9 +188,7 @@ class StrikeResult(NamedTuple):
 
 
 def _twist(name, value):
-    arr = jnp.asarray(value, dtype=jnp.result_type(float))
-    if arr.shape != (3,):
-        raise ValueError(f"{name} must have shape (3,) = (vx, vy, omega), got {arr.shape} (use jax.vmap for batches)")
+    arr = check_twist(value, name)
     c = _concrete(arr)
     if c is not None and not np.all(np.isfinite(c)):
         raise ValueError(f"{name} must be finite (found NaN or inf)")

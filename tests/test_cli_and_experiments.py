@@ -52,8 +52,8 @@ def test_bad_flags_exit_with_usage():
     assert p.returncode == 2 and "usage" in p.stderr and "Traceback" not in p.stderr
 
 
-def test_reproduce_quick_writes_index_and_matches_thesis(tmp_path):
-    rc = cli.main(["reproduce", "--quick", "--out", str(tmp_path)])
+def test_reproduce_quick_writes_index_and_matches_thesis(reproduce_quick):
+    rc, tmp_path = reproduce_quick
     assert rc == 0
     index = (tmp_path / "index.md").read_text()
     for name in ["disk-displacement-functions", "barbell-displacement-functions", "square-equivalent-disk"]:

@@ -49,8 +49,8 @@ def test_fit_impacts_on_a_user_log(tmp_path, capsys):
     assert rc == 2 and "not found" in capsys.readouterr().err
 
 
-def test_impact_experiments_quick(tmp_path):
-    rc = cli.main(["reproduce", "impact-tables", "impact-cones", "impact-dataset", "--quick", "--out", str(tmp_path)])
+def test_impact_experiments_quick(reproduce_quick):
+    rc, tmp_path = reproduce_quick
     assert rc == 0
     rows = list(csv.DictReader(open(tmp_path / "impact-tables" / "impact_tables.csv")))
     for r in rows:  # v0 and the velocity direction against the thesis's printed predictions
