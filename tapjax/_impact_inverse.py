@@ -23,10 +23,7 @@ import jax
 import jax.numpy as jnp
 
 from ._bodies import check_body
-from ._impact import (
-    C_REVERSED, C_STICKING, R_REVERSED, R_STICKING, SLIDING, _broadcast_float, _classify, _impulse_core,
-    _path_impulse, _sdiv, check_impact_input, check_law,
-)
+from ._impact import _broadcast_float, _impulse_core, _path_impulse, _sdiv, check_impact_input, check_law
 from ._math import cross2
 from ._strike import _check_striker, _compliance, _twist, _vec2, contact_frame
 

@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._bodies import _concrete, check_body
-from ._impact import ImpactImpulse, _broadcast_float, check_law, impact_impulse
+from ._impact import _broadcast_float, check_law, impact_impulse
 from ._math import check_twist, cross2, perp, rotate, safe_unit
 
 __all__ = ["Striker", "impact_parameters", "contact_frame", "collide", "strike", "Collision", "StrikeResult"]
