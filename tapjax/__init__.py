@@ -7,7 +7,8 @@ geometry -> instantaneous physics -> integration -> inverse problems -> applicat
 * ``_bodies``, ``_surface`` (layer 1): shapes, support distributions, friction parameters.
 * ``_boundary`` (layer 1): contact points and inward normals on a body's outline.
 * ``_friction``, ``_impact``, ``_strike`` (layer 2): the exact friction wrench for a
-  twist; one frictional collision (Appendix A); strikers and collisions of bodies.
+  twist; one frictional collision (Appendix A); strikers and collisions of bodies
+  (``_strike`` builds on ``_impact``).
 * ``_sliding``, ``_axisymmetric`` (layer 3): slides to rest, trajectories, the reduced
   axisymmetric mechanics of thesis section 2.1.
 * ``_inverse``, ``_impact_inverse``, ``_cones`` (layer 4): the twist that slides a body

@@ -46,7 +46,8 @@ with ``k = B3/B1`` (sticking) or ``k = s mu_r`` (reversed); ``B2 - B3 k > 0``.
   ``B3 != 0`` it can *gain* kinetic energy (Kane's paradox; e.g. ``B1 = 1.2, B2 = 1,
   B3 = 1, C0 = -1, S0 = 0.1, mu_r = 1, e = 1`` sticks in compression and ends with an
   energy change of +0.475 in the units of ``1/B``), which is why the thesis adopts
-  Poisson.  Over 4,000 random cases Newton gained energy in 89, Poisson in none.
+  Poisson.  The tests check both over random cases of every mode (Poisson never gains;
+  Newton sometimes does).
 
 Modes (integer codes, names in :data:`IMPACT_MODES`): 0 sliding, 1 R-sticking,
 2 C-sticking, 3 R-reversed sliding, 4 C-reversed sliding; "R"/"C" say whether sliding
