@@ -119,19 +119,20 @@ def _valid_mask(B1, B2, B3, C0, S0, mu_r, e):
     return finite & pd & (C0 < 0) & (mu_r >= 0) & (e >= 0) & (e <= 1)
 
 
-def check_impact_input(B1, B2, B3, C0, S0, mu_r, e):
-    """Raise ``ValueError`` naming the offending parameter when the input is concrete."""
-    vals = [_concrete(v) for v in (B1, B2, B3, C0, S0, mu_r, e)]
-    if any(v is None for v in vals):
-        return  # traced: flagged through the mode instead
-    b1, b2, b3, c0, s0, mu, ee = vals
-    for name, v in zip(("B1", "B2", "B3", "C0", "S0", "mu_r", "e"), vals):
+def _check_finite(names, vals):
+    for name, v in zip(names, vals):
         if not np.all(np.isfinite(v)):
             raise ValueError(f"{name} must be finite (found NaN or inf)")
-    if np.any(c0 >= 0):
-        raise ValueError(
-            "C0 must be < 0: the bodies must approach (C0 is the normal velocity of the "
-            f"object's contact point minus the striker's, along the inward normal); got max C0 = {np.max(c0)}")
+
+
+def check_contact_input(B1, B2, B3, mu_r, e):
+    """Raise ``ValueError`` naming the offending contact parameter (compliance, friction,
+    restitution) when the input is concrete; traced input is flagged by the callers."""
+    vals = [_concrete(v) for v in (B1, B2, B3, mu_r, e)]
+    if any(v is None for v in vals):
+        return
+    b1, b2, b3, mu, ee = vals
+    _check_finite(("B1", "B2", "B3", "mu_r", "e"), vals)
     if np.any(ee < 0) or np.any(ee > 1):
         raise ValueError(f"e (coefficient of restitution) must lie in [0, 1], got {ee}")
     if np.any(mu < 0):
@@ -140,6 +141,31 @@ def check_impact_input(B1, B2, B3, C0, S0, mu_r, e):
         raise ValueError(
             "the contact compliance [[B1, -B3], [-B3, B2]] must be positive definite "
             "(B1 > 0, B2 > 0, B1 B2 > B3^2)")
+
+
+def check_impact_input(B1, B2, B3, C0, S0, mu_r, e):
+    """:func:`check_contact_input` plus the initial velocities (finite, approaching)."""
+    vals = [_concrete(v) for v in (C0, S0)]
+    if all(v is not None for v in vals):
+        _check_finite(("C0", "S0"), vals)
+        if np.any(vals[0] >= 0):
+            raise ValueError(
+                "C0 must be < 0: the bodies must approach (C0 is the normal velocity of the "
+                f"object's contact point minus the striker's, along the inward normal); got max C0 = {np.max(vals[0])}")
+    check_contact_input(B1, B2, B3, mu_r, e)
+
+
+# harmless stand-ins evaluated where the input is invalid (the result is then poisoned)
+_PLACEHOLDERS = (1.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.5)
+
+
+def _sanitized(valid, args, placeholders=_PLACEHOLDERS):
+    return [jnp.where(valid, a, d) for a, d in zip(args, placeholders)]
+
+
+def _flagged(valid, Px, Py, mode) -> "ImpactImpulse":
+    return ImpactImpulse(jnp.where(valid, Px, jnp.nan), jnp.where(valid, Py, jnp.nan),
+                         jnp.where(valid, mode, INVALID_IMPACT))
 
 
 def _classify(B1, B2, B3, C0, S0, mu, e):
@@ -235,12 +261,7 @@ def impact_impulse(B1, B2, B3, C0, S0, mu_r, e, *, law: str = "poisson") -> Impa
     args = _broadcast_float(B1, B2, B3, C0, S0, mu_r, e)
     check_impact_input(*args)
     valid = _valid_mask(*args)
-    # evaluate on harmless placeholders where invalid, then poison the result
-    safe = [jnp.where(valid, a, d) for a, d in zip(args, (1.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.5))]
-    Px, Py, mode = _impulse_core(*safe, newton=(law == "newton"))
-    nan = jnp.nan
-    return ImpactImpulse(jnp.where(valid, Px, nan), jnp.where(valid, Py, nan),
-                         jnp.where(valid, mode, INVALID_IMPACT))
+    return _flagged(valid, *_impulse_core(*_sanitized(valid, args), newton=(law == "newton")))
 
 
 def impact_energy_change(B1, B2, B3, C0, S0, Px, Py):
@@ -275,18 +296,16 @@ def tangential_restitution_impulse(B1, B2, B3, C0, S0, mu_r, e, e_t) -> ImpactIm
     if ce is not None and (not np.all(np.isfinite(ce)) or np.any(np.abs(ce) > 1)):
         raise ValueError(f"e_t (tangential restitution) must lie in [-1, 1], got {ce}")
     valid = _valid_mask(*args[:7]) & (jnp.abs(args[7]) <= 1)
-    B1, B2, B3, C0, S0, mu, e, et = [jnp.where(valid, a, d) for a, d in
-                                     zip(args, (1.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.5, 0.0))]
+    B1, B2, B3, C0, S0, mu, e, et = _sanitized(valid, args, _PLACEHOLDERS + (0.0,))
     det = B1 * B2 - B3 * B3
     rs, rc = -(1.0 + et) * S0, -(1.0 + e) * C0
     Pt = (B2 * rs + B3 * rc) / det
     Pn = (B3 * rs + B1 * rc) / det
     sgn = jnp.where(Pt >= 0, 1.0, -1.0)
-    Pn_cap = rc / (B2 - sgn * mu * B3)
+    Pn_cap = _sdiv(rc, B2 - sgn * mu * B3)
     inside = jnp.abs(Pt) <= mu * Pn
     valid = valid & (inside | (B2 - sgn * mu * B3 > 0))  # else the capped problem has no solution
     Px = jnp.where(inside, Pt, sgn * mu * Pn_cap)
     Py = jnp.where(inside, Pn, Pn_cap)
     mode = jnp.where(inside, C_STICKING, SLIDING).astype(jnp.int32)
-    nan = jnp.nan
-    return ImpactImpulse(jnp.where(valid, Px, nan), jnp.where(valid, Py, nan), jnp.where(valid, mode, INVALID_IMPACT))
+    return _flagged(valid, Px, Py, mode)

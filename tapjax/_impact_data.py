@@ -180,7 +180,10 @@ def load_impact_dataset(path=None, *, mass=MIT_ELLIPSE["mass"],
     published = {}
     models_file = path / "p_models.mat"
     if models_file.is_file():
-        pm = np.asarray(loadmat(models_file, squeeze_me=True)["p_models"], dtype=float)
+        raw_models = loadmat(models_file, squeeze_me=True)
+        if "p_models" not in raw_models:
+            raise ValueError(f"malformed impact log {models_file}: no variable 'p_models'")
+        pm = np.asarray(raw_models["p_models"], dtype=float)
         if pm.shape != (states_i.shape[0], 2 * len(PUBLISHED_MODELS)):
             raise ValueError(f"malformed {models_file}: p_models has shape {pm.shape}")
         published = {name: pm[:, 2 * i:2 * i + 2] for i, name in enumerate(PUBLISHED_MODELS)}

@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 
 from ._bodies import check_body
-from ._impact import _broadcast_float, _impulse_core, _path_impulse, _sdiv, check_impact_input, check_law
+from ._impact import _broadcast_float, _impulse_core, _path_impulse, _sdiv, check_contact_input, check_law
 from ._math import cross2
 from ._strike import _check_striker, _compliance, _twist, _vec2, contact_frame
 
@@ -113,7 +113,7 @@ def strike_for_impulse(B1, B2, B3, Px, Py, mu_r, e, *, law="poisson") -> Striker
     """
     law = check_law(law)
     B1, B2, B3, Px, Py, mu, e = _broadcast_float(B1, B2, B3, Px, Py, mu_r, e)
-    check_impact_input(B1, B2, B3, -jnp.ones_like(B1), jnp.zeros_like(B1), mu, e)
+    check_contact_input(B1, B2, B3, mu, e)
     in_cone = (Py > 0) & (jnp.abs(Px) <= mu * Py * (1.0 + 1e-12)) & jnp.isfinite(Px) & jnp.isfinite(Py)
     safe_Py = jnp.where(in_cone, Py, 1.0)
     safe_Px = jnp.where(in_cone, jnp.clip(Px, -mu * safe_Py, mu * safe_Py), 0.0)
@@ -198,7 +198,7 @@ def impact_mode_ranges(B1, B2, B3, mu_r, e, *, law="poisson") -> ModeRanges:
     """
     law = check_law(law)
     B1, B2, B3, mu, e = _broadcast_float(B1, B2, B3, mu_r, e)
-    check_impact_input(B1, B2, B3, -jnp.ones_like(B1), jnp.zeros_like(B1), mu, e)
+    check_contact_input(B1, B2, B3, mu, e)
     half_pi = jnp.pi / 2
     out = []
     for s in (1.0, -1.0):
