@@ -2,8 +2,8 @@
 
 Every figure is measured in this run, beside its baseline measured in the same run:
 
-* P1  forward disk slides (``slide`` on a batch: the axisymmetric table, built inside
-      the call) vs diffrax Tsit5 + Event with 512-point polar quadrature; error against
+* P1  forward disk slides (``slide(..., method="table")`` on a batch: the axisymmetric
+      table, built inside the call) vs diffrax Tsit5 + Event with 512-point polar quadrature; error against
       tight direct integration (rtol 1e-13).
 * P2  axisymmetric inverse on random targets (d in [0, 0.5] m, alpha in [-10, 10] rad):
       solves/s, convergence, round trip through an independent direct slide; baselines
@@ -76,7 +76,7 @@ def diffrax_rate(n):
 def p1(quick):
     n = 2000 if quick else 10000
     tw = random_twists(n)
-    f = lambda t: tj.slide(DISK, SURF, t)  # noqa: E731  (auto -> table for >= 512 twists)
+    f = lambda t: tj.slide(DISK, SURF, t, method="table")  # noqa: E731  (the table, built inside the call)
     t = best_time(f, tw)
     sub = tw[:500]
     ref = np.asarray(tj.slide(DISK, SURF, sub, method="direct", rtol=1e-13).displacement)
@@ -100,7 +100,7 @@ def axisymmetric_targets(n, seed=0):
 def p2(quick):
     n = 2000 if quick else 10000
     tg = axisymmetric_targets(n)
-    f = lambda t: tj.solve_slide(DISK, SURF, t)  # noqa: E731  (auto -> table for >= 512 targets)
+    f = lambda t: tj.solve_slide(DISK, SURF, t, method="table")  # noqa: E731  (the table, built inside the call)
     t = best_time(f, tg)
     res = f(tg)
     conv = float(np.mean(np.asarray(res.converged)))

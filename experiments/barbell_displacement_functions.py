@@ -17,7 +17,7 @@ def run(out: Path, quick: bool = False) -> dict:
 
     import tapjax as tj
 
-    from _common import write_csv
+    from tapjax.experiments._common import write_csv
 
     body, surf = tj.barbell(0.1, 0.1), tj.Surface(0.2)
     nv, nw = (5, 4) if quick else (26, 25)
@@ -61,6 +61,6 @@ def run(out: Path, quick: bool = False) -> dict:
 
 
 if __name__ == "__main__":
-    from _common import cli
+    from tapjax.experiments._common import cli
 
     cli(run, NAME)

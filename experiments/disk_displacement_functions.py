@@ -17,7 +17,7 @@ def run(out: Path, quick: bool = False) -> dict:
 
     import tapjax as tj
 
-    from _common import write_csv
+    from tapjax.experiments._common import write_csv
 
     body, surf = tj.disk(0.05, 0.1), tj.Surface(0.25)
     nv, nw = (6, 5) if quick else (40, 41)
@@ -66,6 +66,6 @@ def run(out: Path, quick: bool = False) -> dict:
 
 
 if __name__ == "__main__":
-    from _common import cli
+    from tapjax.experiments._common import cli
 
     cli(run, NAME)

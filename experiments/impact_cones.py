@@ -22,7 +22,7 @@ def run(out: Path, quick: bool = False) -> dict:
 
     import tapjax as tj
 
-    from _common import write_csv
+    from tapjax.experiments._common import write_csv
 
     disk, ring, square = tj.disk(R, 1.0), tj.ring(R, 1.0), tj.rectangle(SIDE, SIDE, 1.0)
     eta = jnp.linspace(0.0, 2 * math.pi, 181 if quick else 1441)
@@ -88,6 +88,6 @@ def run(out: Path, quick: bool = False) -> dict:
 
 
 if __name__ == "__main__":
-    from _common import cli
+    from tapjax.experiments._common import cli
 
     cli(run, NAME)

@@ -29,7 +29,7 @@ VARIANTS = [
     ("tangential", "constant"),
     ("tangential", "power"),
 ]
-QUICK_VARIANTS = [("poisson", "constant"), ("poisson", "power"), ("tangential", "power")]
+QUICK_VARIANTS = [("tangential", "power")]  # one small case: the best variant, 2 folds
 
 
 def run(out: Path, quick: bool = False, path=None) -> dict:
@@ -37,15 +37,15 @@ def run(out: Path, quick: bool = False, path=None) -> dict:
 
     import tapjax as tj
 
-    from _common import write_csv
+    from tapjax.experiments._common import write_csv
 
     try:
         data = tj.load_impact_dataset(path)
     except (FileNotFoundError, ImportError) as exc:
         return {"name": NAME, "thesis": THESIS, "lines": [f"skipped: {exc}"], "files": []}
     N = len(data.C0)
-    folds = 3 if quick else 5
-    steps = 800 if quick else 1500
+    folds = 2 if quick else 5
+    steps = 600 if quick else 1500
     variants = QUICK_VARIANTS if quick else VARIANTS
     rng = np.random.default_rng(20171)
     order = rng.permutation(N)
@@ -120,6 +120,6 @@ def run(out: Path, quick: bool = False, path=None) -> dict:
 
 
 if __name__ == "__main__":
-    from _common import cli
+    from tapjax.experiments._common import cli
 
     cli(run, NAME)

@@ -75,7 +75,7 @@ def _predict(tj, body, striker, contact, speed_mm, incidence_deg, e, mu_r=MU_R, 
 def run(out: Path, quick: bool = False) -> dict:
     import tapjax as tj
 
-    from _common import write_csv
+    from tapjax.experiments._common import write_csv
 
     ball = tj.Striker.sphere(0.0293, 0.0127)
     rod = tj.Striker.rod(0.1138)
@@ -167,6 +167,6 @@ def run(out: Path, quick: bool = False) -> dict:
 
 
 if __name__ == "__main__":
-    from _common import cli
+    from tapjax.experiments._common import cli
 
     cli(run, NAME)

@@ -45,10 +45,10 @@ def run(out: Path, quick: bool = False) -> dict:
 
     import tapjax as tj
 
-    from _common import write_csv
+    from tapjax.experiments._common import write_csv
 
     body, surf = tj.disk(RADIUS, MASS), tj.Surface(MU)
-    rows = targets(2 if quick else 10)
+    rows = targets(1 if quick else 10)
     tg = np.array([r[1:] for r in rows])
     tj.thesis_bisection(body, surf, tg[0])  # compile the forward slide
     bis, t_bis = [], []
@@ -73,7 +73,7 @@ def run(out: Path, quick: bool = False) -> dict:
     ev_r = np.asarray(rat.evaluations)
     # the starting rectangle matters (the thesis does not state its own)
     other = {}
-    for sc in (1.0, 1.5):
+    for sc in () if quick else (1.0, 1.5):
         bb = [tj.thesis_bisection(body, surf, t, bound_scale=sc) for t in tg]
         other[sc] = (np.mean([b.iterations for b in bb]), np.mean([b.evaluations for b in bb]),
                      np.mean([b.rectangles for b in bb]), sum(b.converged for b in bb))
@@ -108,6 +108,6 @@ def run(out: Path, quick: bool = False) -> dict:
 
 
 if __name__ == "__main__":
-    from _common import cli
+    from tapjax.experiments._common import cli
 
     cli(run, NAME)

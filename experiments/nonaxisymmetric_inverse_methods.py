@@ -27,11 +27,13 @@ def run(out: Path, quick: bool = False) -> dict:
 
     import tapjax as tj
 
-    from _common import write_csv
+    from tapjax.experiments._common import write_csv
 
     cases = [("barbell", tj.barbell(0.1, 0.1), tj.Surface(0.2)),
              ("square", tj.rectangle(0.0762, 0.0762, 0.2051), tj.Surface(0.21))]
-    nv, nw = (2, 2) if quick else (6, 6)
+    if quick:  # one small case: the barbell, two targets, every method
+        cases = cases[:1]
+    nv, nw = (1, 2) if quick else (6, 6)
     V, W = np.meshgrid(np.linspace(0.1, 2.5, nv), np.deg2rad(np.linspace(0.0, 1200.0, nw)), indexing="ij")
     twists = jnp.asarray(np.stack([V.ravel(), 0 * V.ravel(), W.ravel()], 1))
     rows, lines = [], []
@@ -66,6 +68,6 @@ def run(out: Path, quick: bool = False) -> dict:
 
 
 if __name__ == "__main__":
-    from _common import cli
+    from tapjax.experiments._common import cli
 
     cli(run, NAME)

@@ -23,7 +23,7 @@ def run(out: Path, quick: bool = False) -> dict:
 
     import tapjax as tj
 
-    from _common import write_csv
+    from tapjax.experiments._common import write_csv
 
     s, mass, mu = 0.0762, 0.2051, 0.21  # Table 6.1, aluminium square
     r_eq = equivalent_radius(s)
@@ -73,6 +73,6 @@ def run(out: Path, quick: bool = False) -> dict:
 
 
 if __name__ == "__main__":
-    from _common import cli
+    from tapjax.experiments._common import cli
 
     cli(run, NAME)

@@ -1,72 +1,57 @@
-"""tapjax: impulsive manipulation in JAX -- exact Coulomb sliding of planar bodies.
+"""tapjax: impulsive manipulation in JAX -- strike a planar object so that it slides, under
+Coulomb friction from its support distribution, to a wanted position and orientation.
 
-The public API is flat; implementation lives in private modules layered
-geometry -> instantaneous physics -> integration -> inverse problems -> applications:
+The public API is flat (``tapjax.slide``, ``tapjax.strike``, ``tapjax.tap``, ...); the
+implementation lives in subpackages by concept, each importing only from the layers
+below it (``tests/test_layers.py`` keeps this true):
 
-* ``_special``, ``_math`` (layer 0): elliptic integrals, safe norms, rotations.
-* ``_bodies``, ``_surface`` (layer 1): shapes, support distributions, friction parameters.
-* ``_boundary`` (layer 1): contact points and inward normals on a body's outline.
-* ``_friction``, ``_impact``, ``_strike`` (layer 2): the exact friction wrench for a
-  twist; one frictional collision (Appendix A); strikers and collisions of bodies
-  (``_strike`` builds on ``_impact``).
-* ``_sliding``, ``_axisymmetric`` (layer 3): slides to rest, trajectories, the reduced
-  axisymmetric mechanics of thesis section 2.1.
-* ``_inverse``, ``_impact_inverse``, ``_cones`` (layer 4): the twist that slides a body
-  to a wanted displacement; the strike that gives a wanted impulse; what a strike can
-  produce (velocity ratios, impact cones, contact-point mapping, Ch. 3).
-* ``_impact_data`` (layer 5): loading measured impacts and fitting the impact model.
-* ``_batch`` (layer 5): sharded batches and chunked, resumable sweeps.
+====  =========================  ==========================================================
+ 0    ``_core``                  pytree idiom, validation, safe maths, special functions,
+                                 quadrature, Runge-Kutta step, root finders and implicit
+                                 differentiation, explicit-Jacobian autodiff, status codes
+ 1    ``_geometry``              the body protocol and the bodies (disk, ring, annulus,
+                                 ellipse, polygon, point sets, pressure maps), boundaries
+ 2    ``_sliding``, ``_impact``  surface, friction, slides to rest, trajectories, reduced
+                                 axisymmetric mechanics and its table, inverse sliding;
+                                 collision laws, contact model, strikers, strikes, inverse
+                                 impact, impact cones
+ 3    ``_tap``                   a strike followed by a slide
+ 4    ``fitting``, ``planning``, applications (public namespaces)
+      ``vibratory``, ``devices``
+ 5    ``batch``, ``cli``         sharded batches and sweeps; the command line
+====  =========================  ==========================================================
+
+Frames: twists and impulses are world-frame unless the name says ``_body``; body-frame
+quantities (contact points, normals, boundary parameters) belong to the body.  Every
+fallible routine returns a ``status`` (:data:`RESULTS`) and takes ``throw=``.
 
 The library never changes ``jax_enable_x64``; float64 is recommended for numerical
 work (``jax.config.update("jax_enable_x64", True)``), and the ``tapjax`` command line
 turns it on.
 """
 
-from ._axisymmetric import (
-    AxisymmetricTable as AxisymmetricTable,
-    axisymmetric_table as axisymmetric_table,
-    table_slide as table_slide,
-    balance as balance,
-    displacement_ratio as displacement_ratio,
-    eigendirection as eigendirection,
-)
-from ._batch import (
-    SlideTask as SlideTask,
-    SolveTask as SolveTask,
-    SweepResult as SweepResult,
-    batch_sharding as batch_sharding,
-    sweep as sweep,
-    vmap_sharded as vmap_sharded,
-)
-from ._bodies import (
+from ._core.status import RESULTS as RESULTS
+from ._geometry.axisymmetric import (
     Annulus as Annulus,
     Disk as Disk,
-    Points as Points,
-    Polygon as Polygon,
-    PressureMap as PressureMap,
     Ring as Ring,
     annulus as annulus,
-    barbell as barbell,
     disk as disk,
-    is_axisymmetric as is_axisymmetric,
-    points as points,
-    polygon as polygon,
-    pressure_map as pressure_map,
-    rectangle as rectangle,
+    disk_profile as disk_profile,
     ring as ring,
+    ring_profile as ring_profile,
 )
-from ._boundary import boundary_contact as boundary_contact, contact_normal as contact_normal
-from ._cones import (
-    ContactChoice as ContactChoice,
-    RatioSet as RatioSet,
-    contact_point_mapping as contact_point_mapping,
-    directed_ratio_set as directed_ratio_set,
-    edge_ratio_sets as edge_ratio_sets,
-    in_impact_cone as in_impact_cone,
-    velocity_ratio as velocity_ratio,
+from ._geometry.body import Body as Body, is_axisymmetric as is_axisymmetric
+from ._geometry.boundary import boundary_contact as boundary_contact, contact_normal as contact_normal
+from ._geometry.points import (
+    Points as Points,
+    PressureMap as PressureMap,
+    barbell as barbell,
+    points as points,
+    pressure_map as pressure_map,
 )
-from ._friction import friction_wrench as friction_wrench
-from ._impact import (
+from ._geometry.polygon import Polygon as Polygon, polygon as polygon, rectangle as rectangle
+from ._impact.collision_law import (
     IMPACT_MODES as IMPACT_MODES,
     INVALID_IMPACT as INVALID_IMPACT,
     RESTITUTION_LAWS as RESTITUTION_LAWS,
@@ -75,7 +60,65 @@ from ._impact import (
     impact_impulse as impact_impulse,
     tangential_restitution_impulse as tangential_restitution_impulse,
 )
-from ._impact_data import (
+from ._impact.cones import (
+    ContactChoice as ContactChoice,
+    RatioSet as RatioSet,
+    contact_point_mapping as contact_point_mapping,
+    directed_ratio_set as directed_ratio_set,
+    edge_ratio_sets as edge_ratio_sets,
+    in_impact_cone as in_impact_cone,
+    velocity_ratio as velocity_ratio,
+)
+from ._impact.contact_model import CONTACT_LAWS as CONTACT_LAWS, ContactModel as ContactModel
+from ._impact.inverse import (
+    ModeRanges as ModeRanges,
+    StrikerSetting as StrikerSetting,
+    TwistSetting as TwistSetting,
+    impact_mode_ranges as impact_mode_ranges,
+    strike_for_impulse as strike_for_impulse,
+    strike_for_twist as strike_for_twist,
+)
+from ._impact.strike import (
+    Collision as Collision,
+    StrikeResult as StrikeResult,
+    collide as collide,
+    contact_frame as contact_frame,
+    impact_parameters as impact_parameters,
+    strike as strike,
+)
+from ._impact.striker import Striker as Striker
+from ._sliding.bisection import BisectionResult as BisectionResult, thesis_bisection as thesis_bisection
+from ._sliding.friction import friction_wrench as friction_wrench
+from ._sliding.integrator import SlideOptions as SlideOptions
+from ._sliding.inverse import (
+    SolveOptions as SolveOptions,
+    SolveResult as SolveResult,
+    equivalent_disk as equivalent_disk,
+    solve_slide as solve_slide,
+)
+from ._sliding.reduced import (
+    balance as balance,
+    displacement_ratio as displacement_ratio,
+    eigendirection as eigendirection,
+)
+from ._sliding.slide import SlideResult as SlideResult, slide as slide
+from ._sliding.surface import Surface as Surface
+from ._sliding.table import (
+    AxisymmetricTable as AxisymmetricTable,
+    axisymmetric_table as axisymmetric_table,
+    table_slide as table_slide,
+)
+from ._sliding.trajectory import Trajectory as Trajectory, slide_trajectory as slide_trajectory
+from ._tap.tap import TapResult as TapResult, tap as tap
+from .batch import (
+    SlideTask as SlideTask,
+    SolveTask as SolveTask,
+    SweepResult as SweepResult,
+    batch_sharding as batch_sharding,
+    sweep as sweep,
+    vmap_sharded as vmap_sharded,
+)
+from .fitting import (
     ImpactData as ImpactData,
     ImpactFit as ImpactFit,
     fit_impact_model as fit_impact_model,
@@ -84,36 +127,6 @@ from ._impact_data import (
     predict_impulses as predict_impulses,
     relative_impulse_error as relative_impulse_error,
 )
-from ._impact_inverse import (
-    ModeRanges as ModeRanges,
-    StrikerSetting as StrikerSetting,
-    impact_mode_ranges as impact_mode_ranges,
-    TwistSetting as TwistSetting,
-    strike_for_impulse as strike_for_impulse,
-    strike_for_twist as strike_for_twist,
-)
-from ._strike import (
-    Collision as Collision,
-    StrikeResult as StrikeResult,
-    Striker as Striker,
-    collide as collide,
-    contact_frame as contact_frame,
-    impact_parameters as impact_parameters,
-    strike as strike,
-)
-from ._sliding import (
-    SlideResult as SlideResult,
-    Trajectory as Trajectory,
-    slide as slide,
-    slide_trajectory as slide_trajectory,
-)
-from ._inverse import (
-    BisectionResult as BisectionResult,
-    SolveResult as SolveResult,
-    equivalent_disk as equivalent_disk,
-    solve_slide as solve_slide,
-    thesis_bisection as thesis_bisection,
-)
-from ._surface import Surface as Surface
 
-__version__ = "0.1.0"
+
+__version__ = "0.2.0"

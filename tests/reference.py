@@ -218,3 +218,4 @@ def wrench_points(pts, masses, mu, g, torque_scale, twist, theta=0.0):
     f = -mu * g * np.sum(masses[:, None] * uh, 0)
     t = -mu * g * torque_scale * np.sum(masses * (pw[:, 0] * uh[:, 1] - pw[:, 1] * uh[:, 0]))
     return np.array([f[0], f[1], t])
+

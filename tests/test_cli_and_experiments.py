@@ -59,7 +59,12 @@ def test_reproduce_quick_writes_index_and_matches_thesis(reproduce_quick):
     for name in ["disk-displacement-functions", "barbell-displacement-functions", "square-equivalent-disk"]:
         assert name in index
         assert any((tmp_path / name).glob("*.csv")) and any((tmp_path / name).glob("*.png"))
-    assert "R = 43.73 mm" in index  # Eq. 6.1 gives the thesis's 43.7 mm
+    # Eq. 6.1 (thesis: 43.7 mm): the disk with the square's pure-spin torque; for a square of
+    # side s, int |r| dA / A = (s / 6) (sqrt(2) + asinh(1)), so R = (3/2) of that
+    import re
+
+    r_mm = float(re.search(r"R = ([0-9.]+) mm", index).group(1))
+    assert r_mm == pytest.approx(1.5 * 76.2 / 6 * (math.sqrt(2) + math.asinh(1.0)), abs=0.006)
     import csv
 
     rows = list(csv.DictReader(open(tmp_path / "inverse-bisection-vs-ratio" / "solves.csv")))
@@ -71,8 +76,7 @@ def test_reproduce_quick_writes_index_and_matches_thesis(reproduce_quick):
     for r in rows:  # converged means the independent tight slide meets the target
         if r["converged"] == "True":
             assert float(r["residual"]) <= 1e-8
-    sys.path.insert(0, str(ROOT / "experiments"))
-    import square_equivalent_disk as sq
+    from tapjax.experiments import square_equivalent_disk as sq
 
     assert sq.equivalent_radius(0.0762) == pytest.approx(0.0437, abs=5e-5)
     # the torque of the equivalent disk in pure spin equals the square's by construction
@@ -84,3 +88,4 @@ def test_reproduce_quick_writes_index_and_matches_thesis(reproduce_quick):
     t_dk = tj.friction_wrench(tj.disk(sq.equivalent_radius(0.0762), 0.2), s, jnp.array([0.0, 0.0, 1.0]))[2]
     assert float(t_sq) == pytest.approx(float(t_dk), rel=1e-12)
     assert math.isfinite(float(t_sq))
+

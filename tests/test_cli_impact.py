@@ -59,8 +59,13 @@ def test_impact_experiments_quick(reproduce_quick):
         if r["table"] == "6.4":  # disk, sticking central impact: omega within the printed rounding (+0.3%)
             assert abs(float(r["ours_w0"]) - float(r["printed_w0"])) <= 0.003 * float(r["printed_w0"]) + 0.05
     index = (tmp_path / "index.md").read_text()
-    assert "K = [-9.7014, 9.7014]" in index  # Eq. 3.7 with mu_r 0.25, R 0.05 m (Table 8.1: 9.704, ring 4.851)
     import re
+
+    # Eq. 3.7 for a uniform disk, R 0.05 m, mu_r 0.25: K = +-(M R / I) mu_r / sqrt(1 + mu_r^2)
+    # (Table 8.1 prints 9.704; the ring 4.851)
+    lo, hi = map(float, re.search(r"K = \[([-0-9.]+), ([-0-9.]+)\]", index).groups())
+    bound = 2 / 0.05 * 0.25 / math.sqrt(1 + 0.25**2)
+    assert hi == pytest.approx(bound, abs=1e-4) and lo == pytest.approx(-bound, abs=1e-4)
 
     errs = [float(x) for x in re.findall(r"max relative twist error ([0-9.e+-]+)", index)]
     assert len(errs) == 2 and max(errs) < 1e-10  # geometric inverse round trips

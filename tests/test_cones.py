@@ -123,4 +123,7 @@ def test_eq_3_3_agrees_with_strike():
 def test_cones_vmap_jit():
     sq = tj.rectangle(0.1, 0.1, 1.0)
     f = jax.jit(jax.vmap(lambda eta: tj.directed_ratio_set(sq, eta, 0.25).upper))
-    assert f(jnp.linspace(0, 6, 50)).shape == (50,)
+    eta = jnp.linspace(0, 6, 50)
+    batched = np.asarray(f(eta))
+    single = np.array([float(tj.directed_ratio_set(sq, float(e), 0.25).upper) for e in eta])
+    np.testing.assert_allclose(batched, single, rtol=1e-14)

@@ -125,10 +125,12 @@ def test_finite_values_and_gradients_at_special_twists(body):
     if isinstance(body, tj.Points):
         p = np.asarray(body.points)[1]
         specials.append(jnp.array([2.0 * p[1], -2.0 * p[0], 2.0]))  # ICR exactly on a point
+    checks = jax.jit(lambda tw: (tj.friction_wrench(body, S, tw, 0.1), jax.grad(f)(tw), jax.jacfwd(f)(tw)))
     for tw in specials:
-        assert np.all(np.isfinite(np.asarray(tj.friction_wrench(body, S, tw, 0.1))))
-        assert np.all(np.isfinite(np.asarray(jax.grad(f)(tw)))), tw
-        assert np.all(np.isfinite(np.asarray(jax.jacfwd(f)(tw))))
+        value, grad, jac = checks(tw)
+        assert np.all(np.isfinite(np.asarray(value)))
+        assert np.all(np.isfinite(np.asarray(grad))), tw
+        assert np.all(np.isfinite(np.asarray(jac)))
 
 
 def test_jit_vmap_consistency_and_rotation_covariance():

@@ -187,7 +187,7 @@ def test_jit_vmap_jacfwd_grad_and_fd():
             fd = (f(x + dx) - f(x - dx)) / (2 * h)
             np.testing.assert_allclose(J[:, i], fd, rtol=1e-5, atol=1e-7)
     batch = jnp.array(CASES[:40], dtype=float)
-    assert jax.vmap(f)(batch).shape == (40, 2)
+    np.testing.assert_allclose(np.asarray(jax.vmap(f)(batch)), np.stack([np.asarray(f(c)) for c in batch]), rtol=1e-15)
 
 
 def test_invalid_input_errors_and_flags():

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import tapjax as tj
-from tapjax._impact_data import default_mit_path
+from tapjax.fitting.impact_data import default_mit_path
 
 
 def synthetic(n=600, mu=0.2, e=0.6, law="poisson", seed=0, k=0.0):
@@ -19,7 +19,7 @@ def synthetic(n=600, mu=0.2, e=0.6, law="poisson", seed=0, k=0.0):
     ee = e * (-data.C0 / np.median(-data.C0)) ** (-k)
     r = tj.impact_impulse(data.B1, data.B2, data.B3, data.C0, data.S0, mu, ee, law=law)
     P = np.stack([np.asarray(r.Px), np.asarray(r.Py)], 1)
-    return data._replace(P_true=P), nrow, drow, q, P
+    return data.replace(P_true=P), nrow, drow, q, P
 
 
 @pytest.mark.parametrize("variant, restitution, k", [("poisson", "constant", 0.0), ("newton", "power", 0.3)])
@@ -37,7 +37,7 @@ def test_fit_recovers_parameters_of_synthetic_impacts(variant, restitution, k):
 
 
 def test_no_recompile_for_new_values():
-    from tapjax._impact_data import _fit_scan
+    from tapjax.fitting.impact_fit import _fit_scan
 
     data, *_ = synthetic(n=200)
     tj.fit_impact_model(data, steps=50)

@@ -46,8 +46,17 @@ def test_outside_friction_cone_not_producible():
     assert not bool(st.feasible) and np.isnan(float(st.speed)) and int(st.mode) == -1
     st = tj.strike_for_impulse(2.0, 2.0, 0.5, 0.0, -1.0, 0.3, 0.5)  # tensile
     assert not bool(st.feasible)
-    st = tj.strike_for_impulse(2.0, 2.0, 0.5, 0.3, 1.0, 0.3, 0.5)  # on the edge: sliding
-    assert bool(st.feasible) and tj.IMPACT_MODES[int(st.mode)] in ("sliding", "R-sticking")
+    # on the cone's edge (|Px/Py| = mu_r): producible, by the slowest setting, and the
+    # forward model at that setting gives the impulse back in the mode reported
+    st = tj.strike_for_impulse(2.0, 2.0, 0.5, 0.3, 1.0, 0.3, 0.5)
+    assert bool(st.feasible)
+    back = tj.impact_impulse(2.0, 2.0, 0.5, st.C0, st.S0, 0.3, 0.5)
+    np.testing.assert_allclose([float(back.Px), float(back.Py)], [0.3, 1.0], rtol=1e-12)
+    assert int(back.mode) == int(st.mode)
+    steeper = tj.impact_impulse(2.0, 2.0, 0.5, -1.2 * np.cos(1.2), 1.2 * np.sin(1.2), 0.3, 0.5)
+    assert tj.IMPACT_MODES[int(steeper.mode)] == "sliding"  # steeper strikes slide throughout
+    fast = tj.strike_for_impulse(2.0, 2.0, 0.5, float(steeper.Px), float(steeper.Py), 0.3, 0.5)
+    assert float(fast.speed) <= 1.2 * (1 + 1e-12)
     with pytest.raises(ValueError, match="positive definite"):
         tj.strike_for_impulse(1.0, 1.0, 2.0, 0.1, 1.0, 0.3, 0.5)
 
@@ -99,8 +108,10 @@ def test_geometric_inverse_strike_for_twist():
 
 def test_inverse_under_jit_vmap_and_jacfwd():
     f = jax.jit(jax.vmap(lambda px, py: tj.strike_for_impulse(3.0, 2.0, 0.5, px, py, 0.4, 0.6).speed))
-    out = f(jnp.linspace(-0.3, 0.3, 9), jnp.ones(9))
-    assert np.all(np.isfinite(out))
+    px = jnp.linspace(-0.3, 0.3, 9)
+    out = f(px, jnp.ones(9))
+    np.testing.assert_allclose(np.asarray(out), np.asarray(tj.strike_for_impulse(3.0, 2.0, 0.5, px, 1.0, 0.4, 0.6).speed),
+                               rtol=1e-14)
     g = jax.jacfwd(lambda px: tj.strike_for_impulse(3.0, 2.0, 0.5, px, 1.0, 0.4, 0.6).speed)(0.05)
     h = 1e-6
     fd = (tj.strike_for_impulse(3.0, 2.0, 0.5, 0.05 + h, 1.0, 0.4, 0.6).speed

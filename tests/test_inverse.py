@@ -65,7 +65,7 @@ def test_mirror_and_scaling_symmetry():
 def test_table_batch_converges_everywhere_and_round_trips(body):
     targets = _targets_axisymmetric(600, seed=1)
     targets[3] = [0.4, 0.1, 9.0]  # keep the range d <= 0.5 m, |alpha| <= 10
-    res = tj.solve_slide(body, SURF, targets)  # auto: the table for >= 512 targets
+    res = tj.solve_slide(body, SURF, targets, method="table")
     assert bool(jnp.all(res.converged))
     assert int(jnp.max(res.iterations)) < 40
     tw = np.asarray(res.twist0)
@@ -135,12 +135,14 @@ def test_bad_input_is_rejected_clearly():
         tj.solve_slide(DISK, SURF, [np.nan, 0.0, 1.0])
     with pytest.raises(ValueError, match="shape"):
         tj.solve_slide(DISK, SURF, [0.1, 0.0])
-    with pytest.raises(ValueError, match="batch"):
-        tj.solve_slide(DISK, SURF, [0.1, 0.0, 1.0], method="table")
     with pytest.raises(TypeError, match="axisymmetric"):
         tj.thesis_bisection(SQUARE, SURF, [0.1, 0.0, 1.0])
-    with pytest.raises(ValueError, match="jit"):
-        jax.jit(lambda t: tj.solve_slide(DISK, SURF, t, throw=True).twist0)(jnp.array([0.1, 0.0, 1.0]))
+    # throw=True under jit: a failing solve makes the compiled computation fail with the
+    # message; a converging one returns normally
+    solve = jax.jit(lambda t, mu: tj.solve_slide(DISK, tj.Surface(mu), t, throw=True).twist0)
+    assert bool(jnp.all(jnp.isfinite(solve(jnp.array([0.1, 0.0, 1.0]), 0.25))))
+    with pytest.raises(Exception, match="did not reach"):
+        jax.block_until_ready(solve(jnp.array([0.1, 0.0, 1.0]), 0.0))
 
 
 @pytest.mark.parametrize("body,method", [(DISK, "ratio"), (SQUARE, "newton")])

@@ -169,12 +169,14 @@ def test_vmap_matches_loop_and_no_recompilation():
     batched = jax.jit(jax.vmap(lambda t: tj.slide(DISK, S, t).displacement))(tws)
     for i in range(4):
         np.testing.assert_allclose(batched[i], tj.slide(DISK, S, tws[i]).displacement, rtol=1e-12, atol=1e-15)
-    from tapjax import _sliding
+    from tapjax._sliding.slide import _direct_one
 
     tj.slide(DISK, tj.Surface(0.3), tws[0])
-    n = _sliding._slide_jit._cache_size()
+    n = _direct_one._cache_size()
     tj.slide(tj.disk(0.07, 0.2), tj.Surface(0.4, torque_scale=1.5), tws[1], 0.5)
-    assert _sliding._slide_jit._cache_size() == n
+    # tolerances and bounds are traced too
+    tj.slide(DISK, S, tws[2], rtol=1e-8, max_steps=2000, s_max=15.0)
+    assert _direct_one._cache_size() == n
 
 
 def test_convergence_flags_are_honest():

@@ -4,7 +4,7 @@ import mpmath as mp
 import numpy as np
 import pytest
 
-from tapjax import _special as sp
+from tapjax._core import special as sp
 
 mp.mp.dps = 30
 MS = [0.0, 1e-12, 1e-6, 1e-3, 0.1, 0.25, 0.2500001, 0.5, 0.9, 0.99, 1 - 1e-6, 1 - 1e-12]

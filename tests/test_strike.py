@@ -59,8 +59,15 @@ def test_collision_conserves_momenta():
                 + 0.1 * float(jnp.cross(com_s - contact, tws[:2])) + 2e-5 * float(tws[2]))
 
     np.testing.assert_allclose(L(c.twist, c.striker_twist), L(w0, ws0), rtol=1e-12, atol=1e-15)
-    # post-impact normal velocities separate (Poisson, sticking or sliding)
-    assert tj.IMPACT_MODES[int(c.mode)] in tj.IMPACT_MODES
+    # a valid mode, and the contact points separate afterwards (Poisson: the relative normal
+    # velocity of the object's contact point ends non-negative)
+    assert 0 <= int(c.mode) < len(tj.IMPACT_MODES)
+    t, n = tj.contact_frame(normal)
+    arm_s = contact - com_s
+    u = (c.twist[:2] + c.twist[2] * jnp.array([-contact[1], contact[0]])) - (
+        c.striker_twist[:2] + c.striker_twist[2] * jnp.array([-arm_s[1], arm_s[0]]))
+    assert float(u @ n) >= -1e-12
+    assert float(c.C0) < 0  # they approached
 
 
 def test_strike_matches_angle_convention_and_collide():
@@ -106,8 +113,9 @@ def test_strike_jit_vmap_grad():
                          incidence=beta, mu_r=0.3, e=0.6).twist
 
     fj = jax.jit(jax.vmap(f))
-    out = fj(jnp.linspace(0.2, 1.0, 16), jnp.linspace(-0.5, 0.5, 16), jnp.linspace(-0.02, 0.02, 16))
-    assert out.shape == (16, 3) and np.all(np.isfinite(out))
+    args = (jnp.linspace(0.2, 1.0, 16), jnp.linspace(-0.5, 0.5, 16), jnp.linspace(-0.02, 0.02, 16))
+    out = fj(*args)
+    np.testing.assert_allclose(np.asarray(out), np.stack([np.asarray(f(*a)) for a in zip(*args)]), rtol=1e-14)
     J = jax.jacfwd(f, argnums=(0, 1, 2))(0.5, 0.1, 0.01)
     g = jax.grad(lambda s: f(s, 0.1, 0.01)[2])(0.5)
     np.testing.assert_allclose(g, J[0][2], rtol=1e-12)

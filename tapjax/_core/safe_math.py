@@ -1,0 +1,57 @@
+"""Gradient-safe elementary maths and planar vector helpers (layer 0).
+
+Everything here is safe to differentiate at the points where the naive expression has
+an undefined derivative (a norm at zero, a division by zero in an unused branch):
+the "double where" pattern keeps NaNs out of both the values and the gradients.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+__all__ = ["safe_norm", "safe_unit", "safe_div", "safe_sqrt", "cross2", "perp", "rotate"]
+
+
+def safe_norm(x, axis=-1):
+    """Euclidean norm with a zero (not NaN) gradient at ``x = 0``."""
+    x = jnp.asarray(x)
+    sq = jnp.sum(x * x, axis=axis)
+    positive = sq > 0
+    return jnp.where(positive, jnp.sqrt(jnp.where(positive, sq, 1.0)), 0.0)
+
+
+def safe_unit(x, axis=-1):
+    """``x / |x|``, and the zero vector (with zero gradient) where ``x = 0``."""
+    x = jnp.asarray(x)
+    sq = jnp.sum(x * x, axis=axis, keepdims=True)
+    positive = sq > 0
+    inv = jnp.where(positive, 1.0 / jnp.sqrt(jnp.where(positive, sq, 1.0)), 0.0)
+    return x * inv
+
+
+def safe_div(num, den, fallback=0.0):
+    """``num / den`` where ``den != 0``, otherwise ``fallback`` (gradient-safe)."""
+    ok = den != 0
+    return jnp.where(ok, num / jnp.where(ok, den, 1.0), fallback)
+
+
+def safe_sqrt(x):
+    """``sqrt(max(x, 0))`` with a zero (not infinite) gradient at ``x <= 0``."""
+    positive = x > 0
+    return jnp.where(positive, jnp.sqrt(jnp.where(positive, x, 1.0)), 0.0)
+
+
+def cross2(a, b):
+    """z component of the cross product of planar vectors (last axis of size 2)."""
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def perp(a):
+    """``z_hat x a``: the planar vector rotated by +90 degrees."""
+    return jnp.stack([-a[..., 1], a[..., 0]], axis=-1)
+
+
+def rotate(a, theta):
+    """Rotate planar vectors ``a`` (last axis of size 2) counter-clockwise by ``theta``."""
+    c, s = jnp.cos(theta), jnp.sin(theta)
+    return jnp.stack([c * a[..., 0] - s * a[..., 1], s * a[..., 0] + c * a[..., 1]], axis=-1)

@@ -1,0 +1,62 @@
+r"""The friction wrench on a sliding, spinning planar body (layer 2).
+
+Under Coulomb friction the support point at ``r`` (relative to the centre of mass)
+moving with velocity ``u(r) = v + omega z x r`` feels the force ``-mu g u_hat dm``,
+independent of the speed.  The wrench on the body is
+
+.. math::  F = -\mu g \int \hat u \, dm, \qquad
+           \tau = -\mu g \tau_s \int (r \times \hat u)_z \, dm .
+
+The integrals are the body's own business (:meth:`tapjax._geometry.body.Body.unit_loads`:
+closed forms for disks, rings, annuli and polygons, exact sums for point supports, a
+graded quadrature for ellipses); this module turns them into the world-frame wrench for
+a surface.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from .._core.safe_math import rotate
+from .._core.validation import check_twist
+from .._geometry.body import check_body
+
+__all__ = ["friction_wrench"]
+
+
+def friction_wrench(body, surface, twist, theta=0.0):
+    """Friction force and torque on a body sliding with ``twist``.
+
+    Parameters
+    ----------
+    body : a tapjax body (:func:`disk`, :func:`polygon`, :func:`ellipse`, :func:`points`, ...).
+    surface : :class:`Surface` (``mu``, ``g``, ``torque_scale``).
+    twist : ``(vx, vy, omega)``, the world-frame velocity of the centre of mass [m/s]
+        and the spin [rad/s].
+    theta : orientation of the body in the world frame [rad] (irrelevant for
+        axisymmetric bodies).
+
+    Returns
+    -------
+    ``(fx, fy, tau)``: world-frame force [N] and torque about the centre of mass [N m]
+    that friction exerts on the body.  Exact to about 1e-13 relative for the closed-form
+    bodies (see :mod:`tapjax._geometry`).  Zero at zero twist (where Coulomb friction is
+    static and indeterminate).  Works under ``jit``, ``vmap``, ``jacfwd`` and ``grad``.
+    A concrete non-finite twist raises ``ValueError``.
+
+    Example
+    -------
+    >>> import tapjax
+    >>> w = tapjax.friction_wrench(tapjax.disk(0.05, 0.1), tapjax.Surface(0.25), [1.0, 0.0, 0.0])
+    >>> [round(float(x), 6) for x in w]   # pure translation: -mu M g along v
+    [-0.24525, 0.0, 0.0]
+    """
+    check_body(body)
+    twist = check_twist(twist)
+    theta = jnp.asarray(theta, dtype=twist.dtype)
+    v_body = rotate(twist[:2], -theta)
+    force_b, torque = body.unit_loads(v_body, twist[2])
+    mug = surface.mu * surface.g
+    force = -mug * rotate(force_b, theta)
+    tau = -mug * surface.torque_scale * torque
+    return jnp.concatenate([force, tau[None]])

@@ -1,0 +1,279 @@
+r"""Integration of a slide to rest (layer 2).
+
+The time-independent reformulation
+-----------------------------------
+Coulomb friction does not depend on speed, so the accelerations depend only on the
+*direction* of the twist.  Write the velocity state in energy-normalised form
+``w = (vx, vy, k omega) = r n`` with ``k = sqrt(I/M)`` the radius of gyration, so that
+the kinetic energy is ``M r^2 / 2`` and ``n`` is a unit vector.  With
+``A(n, theta) = (Fx/M, Fy/M, k tau/I)`` and the dissipation rate ``p = -n.A > 0``:
+
+.. math::  \dot r = -p, \qquad \dot n = (A + p n)/r .
+
+Take as independent variable the remaining speed fraction ``u = r / r_0`` (from 1 at
+the tap to 0 at rest; ``1 - u^2`` is the fraction of kinetic energy dissipated).  Then
+
+.. math::
+   \frac{dn}{du} = -\frac{A/p + n}{u}, \quad
+   \frac{dx}{du} = -r_0^2 u \frac{n_{xy}}{p}, \quad
+   \frac{d\theta}{du} = -r_0^2 u \frac{n_\omega}{k p}, \quad
+   \frac{dt}{du} = -\frac{r_0}{p}.
+
+The slide ends *exactly* at ``u = 0`` -- there is no event to locate, the integration
+interval is fixed, and the displacement, the duration and their derivatives are smooth
+functions of the inputs (no step-size jumps).  An adaptive Dormand-Prince 5(4)
+integrator runs from ``u = 1`` to ``u = exp(-s_max)`` and the last ``exp(-2 s_max)``
+of the energy is closed along the settled direction (the exact motion once the
+direction has converged: constant deceleration).  Pure translation and pure spin keep
+``n`` constant, the right-hand sides are then polynomials in ``u``, and the closed forms
+(``x_f = v0^2/(2 mu g)``, ``t_f = v0/(mu g)``, Eqs. 2.26-2.27) come out to rounding.
+
+Discrete supports can pivot about a support point; :mod:`.pivot` detects and completes
+that in closed form.  The adaptive loop is a ``lax.while_loop`` (forward-mode
+differentiable); :mod:`.derivatives` adds reverse mode.  The options (tolerance, step
+bound, ``s_max``) are traced values: changing them does not recompile.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from .._core.ode import rk_step
+from .._core.pytree import pytree_dataclass, set_fields
+from .._core.safe_math import safe_norm
+from .._core.status import RESULTS, first_failure
+from .._core.validation import as_float, concrete
+from .friction import friction_wrench
+from .pivot import pivot_finish, pivot_state
+
+__all__ = ["SlideOptions", "slide_raw", "Problem", "integrate", "rest", "DEFAULT_RTOL", "DEFAULT_MAX_STEPS",
+           "DEFAULT_S_MAX", "inputs_valid", "status_of"]
+
+DEFAULT_RTOL = 1e-10
+DEFAULT_MAX_STEPS = 4096
+DEFAULT_S_MAX = 18.0
+
+
+@pytree_dataclass
+class SlideOptions:
+    """Integration settings of a slide, all traced (new values do not recompile).
+
+    rtol : local error tolerance of the adaptive Dormand-Prince 5(4) integrator,
+        relative to the distance ``r0^2 / p0`` and time ``r0 / p0`` scales of the slide
+        (the default 1e-10 gives about 1e-9 relative displacement accuracy).
+    max_steps : bound on integration steps (accepted and rejected).
+    s_max : the integration stops when the kinetic energy has fallen by
+        ``exp(-2 s_max)``; the remainder is closed along the settled direction.
+    """
+
+    rtol: jax.Array = DEFAULT_RTOL
+    max_steps: jax.Array = DEFAULT_MAX_STEPS
+    s_max: jax.Array = DEFAULT_S_MAX
+
+    def __post_init__(self):
+        rtol, s_max = as_float(self.rtol), as_float(self.s_max)
+        max_steps = jnp.asarray(self.max_steps)
+        if not jnp.issubdtype(max_steps.dtype, jnp.integer):
+            c = concrete(max_steps)
+            if c is not None and float(c) != int(c):
+                raise ValueError(f"max_steps must be an integer, got {float(c)}")
+            max_steps = max_steps.astype(jnp.int32)
+        for name, val, ok in (("rtol", rtol, lambda c: 0 < c < 1), ("max_steps", max_steps, lambda c: c >= 1),
+                              ("s_max", s_max, lambda c: 0 < c <= 300)):
+            c = concrete(val)
+            if c is not None and not (jnp.ndim(val) == 0 and bool(ok(float(c)))):
+                allowed = {"rtol": "in (0, 1)", "max_steps": ">= 1", "s_max": "in (0, 300]"}[name]
+                raise ValueError(f"{name} must be a scalar {allowed}, got {c}")
+        set_fields(self, rtol=rtol, max_steps=max_steps, s_max=s_max)
+
+
+def _accel(body, surface, k, n, theta):
+    """``A`` and ``p`` for the unit energy direction ``n`` at orientation ``theta``."""
+    nn = n / safe_norm(n)
+    twist = jnp.stack([nn[0], nn[1], nn[2] / k])
+    w = friction_wrench(body, surface, twist, theta)
+    a = jnp.stack([w[0] / body.mass, w[1] / body.mass, k * w[2] / body.inertia])
+    p = -jnp.dot(nn, a)
+    return nn, a, p
+
+
+class Problem:
+    """The u-reformulated slide of one body from one twist (see module docstring).
+
+    The independent variable is ``u = r/r0`` running from 1 to ``u_end = exp(-s_max)``;
+    the state is ``y = (n, x, y, theta, t)``.  The friction loads appear once in the
+    compiled program (inside the Runge-Kutta stage loop): the start's dissipation rate is
+    the first stage of the first step, the end's the last stage of the last step.  In ``u`` the position, angle and time
+    derivatives are polynomial for a settled direction (``dx/du = -r0^2 u n/p``,
+    ``dt/du = -r0/p``), so Runge-Kutta steps reproduce the constant-deceleration closed
+    forms exactly.
+    """
+
+    def __init__(self, body, surface, twist0, theta0, opts):
+        dtype = twist0.dtype
+        self.body, self.surface, self.dtype = body, surface, dtype
+        self.k = k = body.radius_of_gyration.astype(dtype)
+        w0 = jnp.stack([twist0[0], twist0[1], k * twist0[2]])
+        r0 = safe_norm(w0)
+        self.moving = moving = r0 > 0
+        self.r0 = r0
+        self.n0 = jnp.where(moving, w0 / jnp.where(moving, r0, 1.0), jnp.array([1.0, 0.0, 0.0], dtype))
+        self.theta0 = theta0
+        self.support = body.support_points()
+        self.u_end = jnp.exp(-opts.s_max).astype(dtype)
+        self.pivot_eps = jnp.maximum(1e3 * opts.rtol, 1e-12).astype(dtype)
+        self.y0 = jnp.concatenate([self.n0, jnp.zeros(2, dtype), theta0[None], jnp.zeros(1, dtype)])
+
+    def error_scale(self, p0):
+        """Error scales: direction (unit), distance ``r0^2/p0``, time ``r0/p0`` (``p0``:
+        the dissipation rate at the start, the first stage of the first step)."""
+        inv_p0 = 1.0 / p0
+        length = jnp.where(self.moving, self.r0 * self.r0 * jnp.abs(inv_p0), 1.0)
+        tscale = jnp.where(self.moving, self.r0 * jnp.abs(inv_p0), 1.0)
+        return jnp.stack([1.0, 1.0, 1.0, length, length, length / self.k, tscale]).astype(self.dtype)
+
+    def rhs(self, u, y):
+        """``dy/du`` and the dissipation rate ``p``."""
+        n, theta = y[:3], y[5]
+        nn, a, p = _accel(self.body, self.surface, self.k, n, theta)
+        r0 = self.r0
+        dn = (a / p + nn) / u
+        dx = r0 * r0 * u * nn[:2] / p
+        dth = r0 * r0 * u * nn[2] / (self.k * p)
+        dt = r0 / p
+        return -jnp.concatenate([dn, dx, dth[None], dt[None]]), p
+
+    def finish(self, y, p_end):
+        """Close the remaining ``u_end`` of the energy along the settled direction
+        (``p_end``: the dissipation rate at ``y``, from the last stage of the last step)."""
+        nn = y[:3] / safe_norm(y[:3])
+        r0, tail = self.r0, self.u_end
+        x = y[3:5] + 0.5 * r0 * r0 * tail * tail * nn[:2] / p_end
+        theta = y[5] + 0.5 * r0 * r0 * tail * tail * nn[2] / (self.k * p_end)
+        duration = y[6] + r0 * tail / p_end
+        disp = jnp.concatenate([x, (theta - self.theta0)[None]])
+        disp = jnp.where(self.moving, disp, 0.0)
+        duration = jnp.where(self.moving, duration, 0.0)
+        return disp, duration
+
+
+def integrate(prob, opts, record=0):
+    """Adaptive integration from u = 1 to u_end (``lax.while_loop``).
+
+    Stops early when a discrete support starts to pivot (detected once the moving
+    point's speed is below ``1e3 rtol`` of the rotation speed at the body's extent,
+    which the error control reaches in a few steps), when ``max_steps`` steps were
+    tried, or when the step size collapses.  ``record`` (static) keeps the accepted
+    nodes in a buffer of that length (for trajectories).
+    """
+    dtype = prob.dtype
+    rtol, max_steps = opts.rtol, opts.max_steps
+    u_end = prob.u_end
+    h0 = jnp.asarray(0.02, dtype)
+    has_support = prob.support is not None
+
+    def pivot_of(u, y):
+        if not has_support:
+            return jnp.asarray(False), jnp.asarray(0)
+        stick = pivot_state(prob, u, y)[0]
+        return jnp.any(stick), jnp.argmax(stick)
+
+    def cond(c):
+        u, _, h, _, piv, _, _, n_tot = c[:8]
+        return (u > u_end) & (n_tot < max_steps) & ~piv & (h > 1e-13 * u)
+
+    def body_fn(c):
+        u, y, h, pmin, piv, jpiv, n_acc, n_tot, scale, p_last = c[:10]
+        h = jax.lax.stop_gradient(jnp.minimum(h, u - u_end))
+        y1, err, ps = rk_step(prob.rhs, u, y, -h)
+        # the first stage of the first step is the start: it sets the error scales
+        scale = jnp.where(n_tot == 0, prob.error_scale(ps[0]), scale)
+        en = jnp.max(jnp.abs(err) / scale) / rtol
+        en = jax.lax.stop_gradient(jnp.where(jnp.isfinite(en), en, jnp.inf))
+        accept = en <= 1.0
+        fac = jnp.clip(0.9 * jnp.where(en > 0, en, 1e-10) ** -0.2, 0.2, 5.0)
+        h_new = jax.lax.stop_gradient(h * fac)
+        u_new = jnp.where(accept, u - h, u)
+        u_new = jnp.where(accept & (u - h - u_end <= 1e-12 * u_end), u_end, u_new)
+        y_new = jnp.where(accept, y1, y)
+        pmin = jnp.where(accept, jnp.minimum(pmin, jnp.min(ps)), pmin)
+        p_last = jnp.where(accept, ps[6], p_last)  # the last stage is at the new state
+        piv_new, j_new = pivot_of(u_new, y_new)
+        out = (u_new, y_new, h_new, pmin, piv_new, j_new, n_acc + accept, n_tot + 1, scale, p_last)
+        if record:
+            bu, by = c[10], c[11]
+            idx = jnp.minimum(n_acc + 1, record - 1)
+            bu = jnp.where(accept, bu.at[idx].set(u_new), bu)
+            by = jnp.where(accept, by.at[idx].set(y_new), by)
+            out = out + (bu, by)
+        return out
+
+    u0 = jnp.asarray(1.0, dtype)
+    piv0, j0 = pivot_of(u0, prob.y0)
+    one = jnp.ones((), dtype)
+    c0 = (u0, prob.y0, h0, jnp.asarray(jnp.inf, dtype), piv0, j0, jnp.asarray(0), jnp.asarray(0),
+          jnp.ones(7, dtype), one)
+    if record:
+        bu = jnp.full((record,), u0)
+        by = jnp.broadcast_to(prob.y0, (record, prob.y0.shape[0]))
+        c0 = c0 + (bu, by)
+    c = jax.lax.while_loop(cond, body_fn, c0)
+    u, y, _, pmin, piv, jpiv, n_acc, n_tot, _, p_last = c[:10]
+    reached = (u <= u_end) | piv
+    out = dict(u=u, y=y, pmin=pmin, reached=reached, piv=piv, jpiv=jpiv, n_acc=n_acc, p_end=p_last,
+               out_of_steps=~reached & (n_tot >= max_steps))
+    if record:
+        return out, (c[10], c[11])
+    return out
+
+
+def rest(prob, u, y, piv, jpiv, p_end):
+    """Displacement, duration and final dissipation rate once the loop has stopped:
+    the settled-direction tail, or the closed-form pivot about support point ``jpiv``."""
+    disp, duration = prob.finish(y, p_end)
+    if prob.support is not None:
+        disp_p, dur_p = pivot_finish(prob, u, y, jpiv)
+        pivoting = piv & prob.moving
+        disp = jnp.where(pivoting, disp_p, disp)
+        duration = jnp.where(pivoting, dur_p, duration)
+        p_end = jnp.where(piv, jnp.abs(p_end), p_end)
+    return disp, duration, p_end
+
+
+def inputs_valid(body, surface, twist0, theta0):
+    """Traced validity of a slide's inputs (finite twist, orientation and body, valid surface)."""
+    finite_body = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in jax.tree_util.tree_leaves(body)]))
+    return jnp.all(jnp.isfinite(twist0)) & jnp.isfinite(theta0) & surface.valid() & finite_body
+
+
+def status_of(valid, surface, result, disp, duration, p_end):
+    """The slide's status code from the loop's outcome (see :data:`tapjax.RESULTS`)."""
+    dissipates = (surface.mu > 0) & ((jnp.minimum(result["pmin"], p_end) > 0) | ~result["moving"])
+    finite = jnp.all(jnp.isfinite(disp)) & jnp.isfinite(duration)
+    return first_failure(
+        (~valid, RESULTS.invalid_input),
+        (~dissipates, RESULTS.no_dissipation),
+        (~finite, RESULTS.nonfinite),
+        (result["out_of_steps"] & result["moving"], RESULTS.max_steps),
+        (~result["reached"] & result["moving"], RESULTS.not_converged),
+    )
+
+
+def slide_raw(body, surface, twist0, theta0, opts):
+    """``(displacement, duration, status, accepted steps)`` of one slide (traceable).
+
+    Invalid inputs (traced) give NaN values and the ``invalid_input`` status; the
+    integration then runs from a zero twist, which ends at once.
+    """
+    valid = inputs_valid(body, surface, twist0, theta0)
+    twist = jnp.where(valid, twist0, 0.0)
+    theta = jnp.where(valid, theta0, 0.0)
+    prob = Problem(body, surface, twist, theta, opts)
+    res = integrate(prob, opts)
+    disp, duration, p_end = rest(prob, res["u"], res["y"], res["piv"], res["jpiv"], res["p_end"])
+    res["moving"] = prob.moving
+    status = status_of(valid, surface, res, disp, duration, p_end)
+    disp = jnp.where(valid, disp, jnp.nan)
+    duration = jnp.where(valid, duration, jnp.nan)
+    return disp, duration, status, res["n_acc"]
