@@ -43,6 +43,7 @@ from ._geometry.axisymmetric import (
 )
 from ._geometry.body import Body as Body, is_axisymmetric as is_axisymmetric
 from ._geometry.boundary import boundary_contact as boundary_contact, contact_normal as contact_normal
+from ._geometry.ellipse import Ellipse as Ellipse, ellipse as ellipse
 from ._geometry.points import (
     Points as Points,
     PressureMap as PressureMap,

@@ -219,3 +219,62 @@ def wrench_points(pts, masses, mu, g, torque_scale, twist, theta=0.0):
     t = -mu * g * torque_scale * np.sum(masses * (pw[:, 0] * uh[:, 1] - pw[:, 1] * uh[:, 0]))
     return np.array([f[0], f[1], t])
 
+
+def _ray_interval_ellipse(a, b, c, e):
+    """Interval [r1, r2] of rho >= 0 with c + rho e inside the ellipse x^2/a^2 + y^2/b^2 <= 1
+    (scaled to the unit circle, then the circle's formula)."""
+    cs, es = c / np.array([a, b]), e / np.array([a, b])
+    A, B, C = es @ es, cs @ es, cs @ cs - 1.0
+    disc = B * B - A * C
+    if disc <= 0:
+        return 0.0, 0.0
+    s = np.sqrt(disc)
+    r2 = (-B + s) / A
+    if r2 <= 0:
+        return 0.0, 0.0
+    r1 = (-B - s) / A
+    return max(r1, 0.0), r2
+
+
+def wrench_ellipse(a, b, mass, mu, g, torque_scale, twist, theta=0.0):
+    """Reference wrench for a uniform ellipse (semi-axes a along body x, b along body y):
+    adaptive quadrature in polar coordinates about the ICR, with breakpoints where the
+    ray length has a kink (directions tangent to the ellipse, and to the level ellipse
+    through the ICR); nested adaptive quadrature about the centre when the ICR is far."""
+    dens = mass / (np.pi * a * b)
+    vx, vy, w = twist
+    c_, s_ = np.cos(theta), np.sin(theta)
+    vb = np.array([c_ * vx + s_ * vy, -s_ * vx + c_ * vy])
+    ext = max(a, b)
+    if w == 0.0:
+        if np.hypot(*vb) == 0:
+            return np.zeros(3)
+        fb, tq = mass * vb / np.hypot(*vb), 0.0
+    else:
+        c = np.array([-vb[1], vb[0]]) / w
+    if w != 0.0 and np.hypot(*c) > 2.5 * ext:
+        def rho_max(phi):
+            return 1.0 / np.sqrt((np.cos(phi) / a) ** 2 + (np.sin(phi) / b) ** 2)
+        iu, it = _direct_loads(rho_max, [0.0, np.pi / 2, np.pi, 3 * np.pi / 2], vb, w)
+        fb, tq = dens * iu, dens * it
+    elif w != 0.0:
+        g_ = c / np.array([a * a, b * b])
+        breaks = list(np.linspace(0, 2 * np.pi, 33))
+        if np.hypot(*g_) > 0:
+            p0 = np.arctan2(g_[1], g_[0]) + np.pi / 2
+            breaks += [p0, p0 + np.pi]
+        cs = c / np.array([a, b])
+        if cs @ cs > 1:
+            rp = np.hypot(*cs)
+            beta = np.arcsin(1.0 / rp)
+            t = -cs / rp
+            for sgn in (-1.0, 1.0):
+                rot = np.array([[np.cos(sgn * beta), -np.sin(sgn * beta)], [np.sin(sgn * beta), np.cos(sgn * beta)]])
+                e = (rot @ t) * np.array([a, b])
+                breaks.append(np.arctan2(e[1], e[0]))
+        iv, ir = _polar_integrals(lambda e: _ray_interval_ellipse(a, b, c, e), breaks)
+        sg = np.sign(w)
+        fb = dens * sg * np.array([-iv[1], iv[0]])
+        tq = dens * sg * (c @ iv + ir)
+    f = -mu * g * np.array([c_ * fb[0] - s_ * fb[1], s_ * fb[0] + c_ * fb[1]])
+    return np.array([f[0], f[1], -mu * g * torque_scale * tq])

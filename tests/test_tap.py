@@ -20,7 +20,8 @@ def _rot(t):
     return np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
 
 
-BODIES = {"disk": tj.disk(0.049, 0.0525), "square": tj.rectangle(0.0762, 0.0762, 0.2051)}
+BODIES = {"disk": tj.disk(0.049, 0.0525), "square": tj.rectangle(0.0762, 0.0762, 0.2051),
+          "ellipse": tj.ellipse(0.035, 0.025, 0.0364)}
 
 
 @pytest.mark.parametrize("name", list(BODIES))
