@@ -89,3 +89,18 @@ def test_reproduce_quick_writes_index_and_matches_thesis(reproduce_quick):
     assert float(t_sq) == pytest.approx(float(t_dk), rel=1e-12)
     assert math.isfinite(float(t_sq))
 
+
+def test_slide_and_strike_an_ellipse_from_the_command_line(capsys):
+    import jax.numpy as jnp
+
+    import tapjax as tj
+
+    rc = cli.main(["slide", "--shape", "ellipse", "--semi-axes", "0.035", "0.025", "--mass", "0.0364", "--mu", "0.25",
+                   "--twist", "1", "0.2", "10", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    want = tj.slide(tj.ellipse(0.035, 0.025, 0.0364), tj.Surface(0.25), jnp.array([1.0, 0.2, 10.0])).displacement
+    assert rc == 0 and out["converged"]
+    assert out["displacement"]["dtheta_rad"] == pytest.approx(float(want[2]), rel=1e-12)
+    rc = cli.main(["strike", "--shape", "ellipse", "--mass", "0.0364", "--speed", "0.6", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["contact_m"] == pytest.approx([-0.035, 0.0], abs=1e-15)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from .reproduce import load_experiments
 
-SHAPES = ("disk", "ring", "annulus", "rectangle", "square", "barbell")
+SHAPES = ("disk", "ring", "annulus", "ellipse", "rectangle", "square", "barbell")
 
 
 def _progress(items, desc):
@@ -81,6 +81,8 @@ def _make_body(args):
         return tj.ring(args.radius, args.mass)
     if args.shape == "annulus":
         return tj.annulus(args.inner_radius, args.radius, args.mass)
+    if args.shape == "ellipse":
+        return tj.ellipse(args.semi_axes[0], args.semi_axes[1], args.mass)
     if args.shape == "rectangle":
         return tj.rectangle(args.width, args.height, args.mass)
     if args.shape == "square":
@@ -150,7 +152,7 @@ def cmd_strike(args) -> int:
         striker = tj.Striker.fixed()
     if args.contact is None:
         s = args.boundary if args.boundary is not None else (
-            math.pi if args.shape in ("disk", "ring", "annulus") else 3.5)
+            math.pi if args.shape in ("disk", "ring", "annulus", "ellipse") else 3.5)
         contact, normal = tj.boundary_contact(body, s)
     else:
         contact = args.contact
@@ -210,6 +212,8 @@ def _add_body_flags(sp):
     sp.add_argument("--shape", choices=SHAPES, default="disk")
     sp.add_argument("--radius", type=float, default=0.05, help="disk/ring/annulus outer radius [m]")
     sp.add_argument("--inner-radius", type=float, default=0.02, help="annulus inner radius [m]")
+    sp.add_argument("--semi-axes", type=float, nargs=2, default=(0.035, 0.025), metavar=("A", "B"),
+                    help="ellipse semi-axes along body x and y [m] (default: the MIT impact ellipse)")
     sp.add_argument("--width", type=float, default=0.0762, help="rectangle width / square side [m]")
     sp.add_argument("--height", type=float, default=0.05, help="rectangle height [m]")
     sp.add_argument("--length", type=float, default=0.1, help="barbell length [m]")
@@ -253,7 +257,7 @@ def build_parser():
     kp.add_argument("--normal", type=float, nargs=2, metavar=("NX", "NY"),
                     help="inward normal (default: the boundary's at the contact)")
     kp.add_argument("--boundary", type=float, help="boundary parameter instead of --contact (circle: angle [rad]; "
-                    "polygon: edge index + fraction)")
+                    "ellipse: eccentric anomaly [rad]; polygon: edge index + fraction)")
     kp.add_argument("--speed", type=float, required=True, help="striker speed [m/s]")
     kp.add_argument("--incidence", type=float, default=0.0, help="angle of incidence [deg], CCW from the inward normal")
     kp.add_argument("--mu-r", type=float, default=0.2, help="striker-object friction")
