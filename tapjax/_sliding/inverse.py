@@ -361,21 +361,14 @@ def _solve_table_traced(table, target, theta0, sopts):
     return SolveResult(jnp.where(valid, twist, jnp.nan), status, resid, it, it + 1, theta0)
 
 
-_METHOD_ARG = 4
-
-
-def _solve_one(body, surface, target, theta0, method, sopts, opts):
-    return _solve_traced(body, surface, target, theta0, method, sopts, opts)
-
-
-_solve_one_jit = jax.jit(_solve_one, static_argnums=(_METHOD_ARG,))
+_solve_one_jit = jax.jit(_solve_traced, static_argnums=(4,))
 
 
 def _solve_many(body, surface, targets, theta0, method, sopts, opts):
     return jax.vmap(lambda t, th: _solve_traced(body, surface, t, th, method, sopts, opts))(targets, theta0)
 
 
-_solve_many_jit = jax.jit(_solve_many, static_argnums=(_METHOD_ARG,))
+_solve_many_jit = jax.jit(_solve_many, static_argnums=(4,))
 
 
 @jax.jit
