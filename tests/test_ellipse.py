@@ -33,10 +33,10 @@ def _icr_cases(a, b, seed):
     return out
 
 
-@pytest.mark.parametrize("a, b, seed", [(MIT[0], MIT[1], 0), (0.06, 0.03, 1), (0.01, 0.05, 2)])
+@pytest.mark.parametrize("a, b, seed", [(MIT[0], MIT[1], 0), (0.06, 0.03, 1), (0.01, 0.05, 2), (0.05, 0.005, 3)])
 def test_loads_against_adaptive_quadrature(a, b, seed):
     """<= 1e-9 of mu M g (force) and mu M g max(a, b) (torque) at every ICR location
-    (measured about 1e-14 for these aspect ratios up to 5)."""
+    (measured about 1e-14 .. 1e-12 for aspect ratios 1.4 to 10)."""
     mass = 0.2
     body = tj.ellipse(a, b, mass)
     f = jax.jit(lambda tw, th: tj.friction_wrench(body, S, tw, th))
@@ -52,6 +52,17 @@ def test_loads_against_adaptive_quadrature(a, b, seed):
         err = max(np.max(np.abs(got[:2] - want[:2])) / fs, abs(got[2] - want[2]) / tsc)
         worst = max(worst, err)
     assert worst < 1e-9
+
+
+def test_angular_resolution_follows_the_aspect_ratio():
+    assert tj.ellipse(0.035, 0.025, 1.0).panels == 16 and tj.ellipse(0.05, 0.005, 1.0).panels == 40
+    # under tracing the semi-axes are unknown: the resolution for aspect ratios up to 16
+    tw = jnp.array([0.3, -0.2, 9.0])
+    eager = tj.friction_wrench(tj.ellipse(0.06, 0.03, 0.2), S, tw)
+    traced = jax.jit(lambda a: tj.friction_wrench(tj.ellipse(a, 0.03, 0.2), S, tw))(0.06)
+    np.testing.assert_allclose(np.asarray(traced), np.asarray(eager), rtol=1e-13, atol=1e-16)
+    with pytest.raises(ValueError, match="panels"):
+        tj.ellipse(0.06, 0.03, 0.2, panels=2)
 
 
 def test_circular_ellipse_is_the_disk():

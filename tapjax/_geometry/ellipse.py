@@ -32,8 +32,9 @@ difficulties are known in advance:
   (12 Gauss-Legendre radii x 24 angles) is used, which also avoids the cancellation in
   the torque's two terms.
 
-Accuracy against adaptive quadrature (``tests/reference.py``): better than 1e-11 of
-``M`` (force) and ``M a`` (torque) for every ICR location, on and near the rim included
+Accuracy against adaptive quadrature (``tests/reference.py``): about 1e-14 of ``M``
+(force) and ``M max(a, b)`` (torque) for every ICR location, on and near the rim
+included, with the default angular resolution (``panels``) for aspect ratios 1.4 to 10
 (``tests/test_ellipse.py`` asserts 1e-9); with ``a = b`` it reproduces the disk's closed
 form.  Forward- and reverse-mode differentiable, finite gradients everywhere.
 
@@ -44,6 +45,8 @@ smooth-convex path of :class:`~tapjax._geometry.body.SmoothBoundary`.
 
 from __future__ import annotations
 
+import math
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -51,13 +54,13 @@ import numpy as np
 from .._core.pytree import pytree_dataclass, set_fields
 from .._core.quadrature import gauss_legendre_01
 from .._core.safe_math import rotate, safe_div, safe_norm, safe_sqrt, safe_unit
-from .._core.validation import scalar
+from .._core.validation import concrete, scalar
 from .body import Body, SmoothBoundary, uniform_region_loads
 
 __all__ = ["Ellipse", "ellipse"]
 
 _FAR_ICR = 4.0  # polar Gauss rule over the ellipse beyond 4 semi-major axes
-_GRADED, _UNIFORM, _ORDER = 16, 16, 8  # quadrature.graded_rule: panels near each end, per half, points each
+_GRADED, _ORDER = 16, 8  # _graded_rule: panels graded towards each end, Gauss points per panel
 _FLOOR = 1e-8  # narrowest near-kink resolved (relative); narrower ones change the loads by ~1e-16
 _FAR_RADII, _FAR_ANGLES = 12, 24
 
@@ -114,7 +117,7 @@ def _quadratic(dinv, c, e):
     return A, B
 
 
-def _inside(a, b, c):
+def _inside(a, b, c, panels):
     """``(int e (R^2/2) dphi, int R^3/3 dphi)`` for ``c`` inside or on the ellipse."""
     dtype = c.dtype
     dinv = jnp.stack([1.0 / (a * a), 1.0 / (b * b)])
@@ -129,7 +132,7 @@ def _inside(a, b, c):
     # where the circle of directions is cut and how the rule is graded changes the
     # quadrature error, not the integral: no derivative flows through the placement
     phi0, width = jax.lax.stop_gradient(phi0), jax.lax.stop_gradient(width)
-    x, w = _graded_rule(width, _GRADED, _UNIFORM, _ORDER, dtype, _FLOOR)
+    x, w = _graded_rule(width, _GRADED, panels, _ORDER, dtype, _FLOOR)
     phi = jnp.concatenate([phi0 + jnp.pi * x, phi0 + jnp.pi * (1.0 + x)])
     wt = jnp.pi * jnp.concatenate([w, w])
     e = _directions(phi)
@@ -138,7 +141,7 @@ def _inside(a, b, c):
     return jnp.sum((wt * m2)[:, None] * e, 0), jnp.sum(wt * m3)
 
 
-def _outside(a, b, c):
+def _outside(a, b, c, panels):
     """The same integrals for ``c`` outside the ellipse (between the two tangents)."""
     dtype = c.dtype
     ab = jnp.stack([a, b])
@@ -158,7 +161,7 @@ def _outside(a, b, c):
     # derivatives flow through the integrand only
     centre, half, width = (jax.lax.stop_gradient(q) for q in (centre, half, width))
     mid = jax.lax.stop_gradient(mid)
-    x, w = _graded_rule(width, _GRADED, _UNIFORM, _ORDER, dtype, _FLOOR)
+    x, w = _graded_rule(width, _GRADED, panels, _ORDER, dtype, _FLOOR)
     theta = jnp.pi * (x - 0.5)
     phi = jnp.arctan2(mid[1], mid[0]) + centre + half * jnp.sin(theta)
     wt = jnp.pi * w * half * jnp.cos(theta)
@@ -179,20 +182,35 @@ def _far_rule(a, b, dtype):
     return unit * jnp.stack([a, b]), weights * a * b
 
 
-@pytree_dataclass
+@pytree_dataclass(static=("panels",))
 class Ellipse(SmoothBoundary, Body):
     """Uniform ellipse with semi-axes ``a`` (body x) and ``b`` (body y) [m] > 0 and
-    ``mass`` [kg] > 0.  See the module docstring for the loads and the boundary."""
+    ``mass`` [kg] > 0.  See the module docstring for the loads and the boundary.
+
+    ``panels`` (static) is the number of equal angular panels per quarter turn of the
+    loads' quadrature: the rays' lengths vary on an angular scale of about
+    ``min(a, b) / max(a, b)``, so by default it is ``4 max(a, b) / min(a, b)`` (at least
+    16, at most 200) for concrete semi-axes and 64 (enough up to an aspect ratio of 16)
+    when they are traced.
+    """
 
     a: jax.Array
     b: jax.Array
     mass: jax.Array
+    panels: int = None
 
     has_boundary = True
 
     def __post_init__(self):
-        set_fields(self, a=scalar("a", self.a, low=0.0), b=scalar("b", self.b, low=0.0),
-                   mass=scalar("mass", self.mass, low=0.0))
+        a, b = scalar("a", self.a, low=0.0), scalar("b", self.b, low=0.0)
+        panels = self.panels
+        if panels is None:
+            ca, cb = concrete(a), concrete(b)
+            aspect = None if ca is None or cb is None else max(ca, cb) / min(ca, cb)
+            panels = 64 if aspect is None else int(min(200, max(16, math.ceil(4.0 * float(aspect)))))
+        if not (isinstance(panels, (int, np.integer)) and panels >= 4):
+            raise ValueError(f"panels must be an integer >= 4, got {panels!r}")
+        set_fields(self, a=a, b=b, mass=scalar("mass", self.mass, low=0.0), panels=int(panels))
 
     @property
     def area(self):
@@ -211,8 +229,8 @@ class Ellipse(SmoothBoundary, Body):
 
         def polar_integrals(c):
             inside = jnp.sum((c / jnp.stack([a, b])) ** 2) <= 1.0
-            iv_in, ir_in = _inside(a, b, jnp.where(inside, c, 0.0))
-            iv_out, ir_out = _outside(a, b, jnp.where(inside, jnp.stack([2.0 * a, jnp.zeros_like(a)]), c))
+            iv_in, ir_in = _inside(a, b, jnp.where(inside, c, 0.0), self.panels)
+            iv_out, ir_out = _outside(a, b, jnp.where(inside, jnp.stack([2.0 * a, jnp.zeros_like(a)]), c), self.panels)
             return jnp.where(inside, iv_in, iv_out), jnp.where(inside, ir_in, ir_out)
 
         return uniform_region_loads(v, omega, self.extent, self.mass / self.area, polar_integrals,
@@ -237,7 +255,8 @@ class Ellipse(SmoothBoundary, Body):
         return jnp.arctan2(self.b * jnp.sin(angle), self.a * jnp.cos(angle))
 
 
-def ellipse(a, b, mass) -> Ellipse:
+def ellipse(a, b, mass, panels=None) -> Ellipse:
     """A uniform ellipse with semi-axes ``a`` (along body x) and ``b`` (along body y) [m]
-    and ``mass`` [kg]."""
-    return Ellipse(a, b, mass)
+    and ``mass`` [kg] (``panels``: the quadrature's angular resolution, see
+    :class:`Ellipse`)."""
+    return Ellipse(a, b, mass, panels)
