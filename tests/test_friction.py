@@ -156,7 +156,7 @@ def test_bad_twist_and_body():
         tj.friction_wrench("disk", S, [1.0, 0.0, 0.0])
 
 
-from hypothesis import given, settings  # noqa: E402
+from hypothesis import example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 _BODIES = [tj.disk(0.05, 0.1), tj.ring(0.05, 0.1), tj.annulus(0.02, 0.05, 0.1), tj.rectangle(0.06, 0.03, 0.1),
@@ -167,6 +167,7 @@ _W = jax.jit(lambda b, tw, th: tj.friction_wrench(b, tj.Surface(MU, G, 1.0), tw,
 @settings(max_examples=60, deadline=None)
 @given(i=st.integers(0, len(_BODIES) - 1), vx=st.floats(-3, 3), vy=st.floats(-3, 3), w=st.floats(-80, 80),
        th=st.floats(-4, 4))
+@example(i=0, vx=3.82123748291747e-154, vy=3.82123748291747e-154, w=0.0, th=-2.5)  # subnormal squares
 def test_friction_is_bounded_and_dissipative(i, vx, vy, w, th):
     body = _BODIES[i]
     tw = jnp.array([vx, vy, w])
@@ -177,3 +178,17 @@ def test_friction_is_bounded_and_dissipative(i, vx, vy, w, th):
     power = f[0] * vx + f[1] * vy + f[2] * w
     assert power <= 1e-12 * mug * (abs(vx) + abs(vy) + abs(w) * 0.05)
     assert abs(f[2]) <= MU * G * float(body.mass) * float(body.extent) * (1 + 1e-12)
+
+
+def test_tiny_and_huge_velocities_keep_the_force_bounded():
+    """Velocities whose squared components are subnormal (flushed to zero by XLA on CPU)
+    or overflow: the direction of the force is still exact (found by the property test
+    above: |F| was 1% above mu M g at v ~ 4e-154)."""
+    f = jax.jit(lambda b, tw, th: tj.friction_wrench(b, S, tw, th))
+    for body in _BODIES:
+        mug = MU * G * float(body.mass)
+        for scale in (3.82e-154, 1e-160, 1e150):
+            tw = jnp.array([scale, scale, 0.0])
+            w = np.asarray(f(body, tw, -2.5))
+            np.testing.assert_allclose(np.hypot(w[0], w[1]), mug, rtol=1e-12)
+            np.testing.assert_allclose(w[:2] / mug, -np.array([1.0, 1.0]) / np.sqrt(2), rtol=1e-12)

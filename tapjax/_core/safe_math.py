@@ -12,21 +12,34 @@ import jax.numpy as jnp
 __all__ = ["safe_norm", "safe_unit", "safe_div", "safe_sqrt", "cross2", "perp", "rotate"]
 
 
+def _scaled(x, axis):
+    """``x`` divided by its largest magnitude along ``axis`` (1 where that is 0): squares
+    of tiny or huge components then neither underflow to subnormals -- which XLA's CPU
+    backend flushes to zero -- nor overflow."""
+    m = jnp.max(jnp.abs(x), axis=axis, keepdims=True)
+    ms = jnp.where(m > 0, m, 1.0)
+    return x / ms, ms
+
+
 def safe_norm(x, axis=-1):
-    """Euclidean norm with a zero (not NaN) gradient at ``x = 0``."""
+    """Euclidean norm with a zero (not NaN) gradient at ``x = 0``, accurate for any
+    magnitude (scaled by the largest component before squaring)."""
     x = jnp.asarray(x)
-    sq = jnp.sum(x * x, axis=axis)
+    y, ms = _scaled(x, axis)
+    sq = jnp.sum(y * y, axis=axis)
     positive = sq > 0
-    return jnp.where(positive, jnp.sqrt(jnp.where(positive, sq, 1.0)), 0.0)
+    return jnp.where(positive, jnp.sqrt(jnp.where(positive, sq, 1.0)), 0.0) * jnp.squeeze(ms, axis)
 
 
 def safe_unit(x, axis=-1):
-    """``x / |x|``, and the zero vector (with zero gradient) where ``x = 0``."""
+    """``x / |x|``, and the zero vector (with zero gradient) where ``x = 0``; accurate for
+    any magnitude."""
     x = jnp.asarray(x)
-    sq = jnp.sum(x * x, axis=axis, keepdims=True)
+    y, _ = _scaled(x, axis)
+    sq = jnp.sum(y * y, axis=axis, keepdims=True)
     positive = sq > 0
     inv = jnp.where(positive, 1.0 / jnp.sqrt(jnp.where(positive, sq, 1.0)), 0.0)
-    return x * inv
+    return y * inv
 
 
 def safe_div(num, den, fallback=0.0):
