@@ -12,6 +12,7 @@ import pytest
 
 import reference as ref
 import tapjax as tj
+from test_cones import brute_force_K
 
 MU, G, TS = 0.3, 9.81, 1.3
 S = tj.Surface(MU, G, TS)
@@ -137,21 +138,12 @@ def test_boundary_for_strikes():
                                atol=1e-13)
 
 
-def _brute_force_K(body, eta, mu, n_s=200000):
-    s = np.linspace(0, 2 * math.pi, n_s, endpoint=False)
-    p, n = (np.asarray(x) for x in tj.boundary_contact(body, s))
-    d = (eta - np.arctan2(n[:, 1], n[:, 0]) + math.pi) % (2 * math.pi) - math.pi
-    keep = np.abs(d) <= math.atan(mu)
-    r = float(body.mass / body.inertia) * (p[keep, 0] * math.sin(eta) - p[keep, 1] * math.cos(eta))
-    return r.min(), r.max()
-
-
 def test_impact_cone_by_the_generic_path():
     body = tj.ellipse(0.06, 0.03, 0.2)
     for mu in (0.15, 0.6):
         for eta in np.linspace(0.1, 6.2, 13):
             k = tj.directed_ratio_set(body, eta, mu)
-            lo, hi = _brute_force_K(body, eta, mu)
+            lo, hi = brute_force_K(body, eta, mu)
             scale = max(abs(lo), abs(hi))
             assert bool(k.feasible)
             # the scan resolves the arc's ends to 2 pi / 2e5 in s: 2e-3 of the range
