@@ -78,6 +78,21 @@ def test_excluded_edges_and_arcs():
     assert float(k.upper) < float(full.upper)
 
 
+def check_contact_mapping(body, eta, ratio, mu, point_atol=1e-12):
+    """The contact for ``ratio`` along ``eta``: found, giving that velocity ratio (Eq. 3.3),
+    on the boundary with the boundary's normal, inside the friction cone."""
+    c = tj.contact_point_mapping(body, ratio, eta, mu)
+    assert bool(c.found)
+    u = jnp.array([math.cos(eta), math.sin(eta)])
+    np.testing.assert_allclose(float(tj.velocity_ratio(body, c.point, u)), ratio, rtol=1e-10, atol=1e-10)
+    p, n = tj.boundary_contact(body, c.s)
+    np.testing.assert_allclose(c.point, p, atol=point_atol)
+    np.testing.assert_allclose(c.normal, n, atol=1e-12)
+    assert float(u @ c.normal) >= 1 / math.sqrt(1 + mu * mu) - 1e-12
+    assert bool(tj.in_impact_cone(body, jnp.array([*(2.0 * u), 2.0 * ratio]), mu))
+    return c
+
+
 def test_contact_point_mapping_round_trip_and_velocity_ratio():
     rng = np.random.default_rng(4)
     for body in (tj.disk(0.05, 0.3), tj.rectangle(0.1, 0.06, 0.3)):
@@ -87,17 +102,7 @@ def test_contact_point_mapping_round_trip_and_velocity_ratio():
             k = tj.directed_ratio_set(body, eta, 0.3)
             if not bool(k.feasible):
                 continue
-            ratio = rng.uniform(float(k.lower), float(k.upper))
-            c = tj.contact_point_mapping(body, ratio, eta, 0.3)
-            assert bool(c.found)
-            u = jnp.array([math.cos(eta), math.sin(eta)])
-            np.testing.assert_allclose(float(tj.velocity_ratio(body, c.point, u)), ratio, rtol=1e-10, atol=1e-10)
-            # the contact returned is on the boundary with the boundary's normal, inside the cone
-            p, n = tj.boundary_contact(body, c.s)
-            np.testing.assert_allclose(c.point, p, atol=1e-12)
-            np.testing.assert_allclose(c.normal, n, atol=1e-12)
-            assert float(u @ c.normal) >= 1 / math.sqrt(1 + 0.09) - 1e-12
-            assert bool(tj.in_impact_cone(body, jnp.array([*(2.0 * u), 2.0 * ratio]), 0.3))
+            check_contact_mapping(body, eta, rng.uniform(float(k.lower), float(k.upper)), 0.3)
             hits += 1
         assert hits > 10
         # outside K: not found, not in the cone

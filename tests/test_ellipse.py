@@ -12,7 +12,7 @@ import pytest
 
 import reference as ref
 import tapjax as tj
-from test_cones import brute_force_K
+from test_cones import brute_force_K, check_contact_mapping
 
 MU, G, TS = 0.3, 9.81, 1.3
 S = tj.Surface(MU, G, TS)
@@ -159,14 +159,7 @@ def test_impact_cone_by_the_generic_path():
     for _ in range(25):
         eta = rng.uniform(0, 2 * math.pi)
         k = tj.directed_ratio_set(body, eta, 0.3)
-        ratio = rng.uniform(float(k.lower), float(k.upper))
-        c = tj.contact_point_mapping(body, ratio, eta, 0.3)
-        assert bool(c.found)
-        u = jnp.array([math.cos(eta), math.sin(eta)])
-        np.testing.assert_allclose(float(tj.velocity_ratio(body, c.point, u)), ratio, rtol=1e-10, atol=1e-10)
-        p, n = tj.boundary_contact(body, c.s)
-        np.testing.assert_allclose(np.asarray(c.point), np.asarray(p), atol=1e-14)
-        assert float(u @ c.normal) >= 1 / math.sqrt(1 + 0.09) - 1e-12
+        check_contact_mapping(body, eta, rng.uniform(float(k.lower), float(k.upper)), 0.3, point_atol=1e-14)
     assert not bool(tj.contact_point_mapping(body, float(k.upper) + 1.0, eta, 0.3).found)
     # its derivative (implicit function theorem) matches central differences
     f = lambda r: tj.contact_point_mapping(body, r, 0.7, 0.3).s  # noqa: E731
