@@ -32,7 +32,7 @@ PUBLIC_USERS = {"cli", "experiments"}
 BODY_CLASSES = {"Disk", "Ring", "Annulus", "Polygon", "Points", "PressureMap", "Ellipse", "AXISYMMETRIC"}
 ALLOWED_THIRD_PARTY = {
     # package -> extra third-party modules it may import (jax and numpy are allowed everywhere)
-    "fitting": {"optax", "scipy"},
+    "fitting": {"optax", "scipy", "pandas", "tqdm"},
     "batch": {"pandas", "tqdm"},
     "cli": {"tqdm"},
     "experiments": {"matplotlib", "scipy", "optax"},

@@ -36,7 +36,8 @@ from .._core.safe_math import safe_norm, safe_unit
 from .._core.validation import concrete, scalar
 from .body import Body, SmoothBoundary
 
-__all__ = ["Disk", "Ring", "Annulus", "disk", "ring", "annulus", "disk_profile", "ring_profile"]
+__all__ = ["Disk", "Ring", "Annulus", "RadialSupport", "disk", "ring", "annulus", "radial_support", "disk_profile",
+           "ring_profile"]
 
 
 def _split(num, den):
@@ -216,6 +217,82 @@ class Annulus(_Axisymmetric):
         return (ro * ro * fo - ri * ri * fi) / a, (ro**3 * to - ri**3 * ti) / a
 
 
+@pytree_dataclass
+class RadialSupport(_Axisymmetric):
+    r"""A disk-shaped body whose **support** (normal load) is spread radially in a chosen
+    way, independently of its mass distribution -- the support family a slide fit
+    estimates (:func:`tapjax.fit_slides` with ``"rim_fraction"``).
+
+    ``radius`` [m] > 0 and ``mass`` [kg] > 0; ``inertia`` [kg m^2] about the centre
+    (default ``M R^2 / 2``, a uniform disk's).  ``weights`` (K + 1,) >= 0 (normalised to
+    sum 1): the fraction of the normal load carried with uniform pressure by each of K
+    equal-width annular bins ``[k R/K, (k+1) R/K]`` (bin 0 a disk), the last entry by a
+    thin rim at ``R``.  ``weights = (1, 0)`` is the uniform disk of the thesis,
+    ``(0, 1)`` a thin ring's support (a puck on its rim, as point-contact engines model
+    it).  The loads are the weighted sums of the bins' exact ones (friction is linear in
+    the pressure), so they are exact too; ``weights`` are differentiable leaves (their
+    number is the static shape).  Not tabulable (slides with rim weight end with the
+    instantaneous centre on the rim).
+    """
+
+    radius: jax.Array
+    mass: jax.Array
+    weights: jax.Array
+    inertia: jax.Array = None
+
+    def __post_init__(self):
+        radius = scalar("radius", self.radius, low=0.0)
+        mass = scalar("mass", self.mass, low=0.0)
+        w = jnp.asarray(self.weights, dtype=jnp.result_type(float))
+        if w.ndim != 1 or w.shape[0] < 2:
+            raise ValueError(f"weights must be a 1-D array of K + 1 >= 2 load fractions (K bins and the rim), "
+                             f"got shape {w.shape}")
+        cw = concrete(w)
+        if cw is not None and not (bool(jnp.all(jnp.isfinite(cw))) and bool(jnp.all(cw >= 0))
+                                   and float(jnp.sum(cw)) > 0):
+            raise ValueError(f"weights must be finite, >= 0 and not all zero, got {cw.tolist()}")
+        inertia = 0.5 * mass * radius**2 if self.inertia is None else scalar("inertia", self.inertia, low=0.0)
+        set_fields(self, radius=radius, mass=mass, weights=w, inertia=inertia)
+
+    @property
+    def extent(self):
+        return self.radius
+
+    @property
+    def rim_radii(self):
+        k = self.weights.shape[0] - 1
+        return tuple(self.radius * (k - i) / k for i in range(k))
+
+    @property
+    def load_fractions(self):
+        """The normalised ``weights``."""
+        return self.weights / jnp.sum(self.weights)
+
+    @property
+    def abs_moment(self):
+        w, k, r = self.load_fractions, self.weights.shape[0] - 1, self.radius
+        edges = [r * i / k for i in range(k + 1)]
+        parts = [2.0 / 3.0 * (edges[i + 1]**3 - edges[i]**3) / (edges[i + 1]**2 - edges[i]**2) for i in range(k)]
+        return self.mass * (sum(w[i] * parts[i] for i in range(k)) + w[k] * r)
+
+    def axisymmetric_profile(self, speed, spin):
+        w, k, r = self.load_fractions, self.weights.shape[0] - 1, self.radius
+        # disks at the bin edges (edge 0 has no disk), then the annuli as differences
+        fd, td = [jnp.zeros_like(speed)], [jnp.zeros_like(speed)]
+        for i in range(1, k + 1):
+            ri = r * i / k
+            f, t = disk_profile(speed, ri * spin)
+            fd.append(ri * ri * f)
+            td.append(ri**3 * t)
+        f_tot, t_tot = 0.0, 0.0
+        for i in range(k):
+            a = (r * (i + 1) / k) ** 2 - (r * i / k) ** 2
+            f_tot = f_tot + w[i] * (fd[i + 1] - fd[i]) / a
+            t_tot = t_tot + w[i] * (td[i + 1] - td[i]) / a
+        fr, tr = ring_profile(speed, r * spin)
+        return f_tot + w[k] * fr, t_tot + w[k] * tr * r
+
+
 def disk(radius, mass) -> Disk:
     """A uniform disk. ``radius`` [m] > 0, ``mass`` [kg] > 0."""
     return Disk(radius, mass)
@@ -230,3 +307,9 @@ def annulus(inner_radius, outer_radius, mass) -> Annulus:
     """A uniform annulus, ``0 < inner_radius < outer_radius`` [m], ``mass`` [kg] > 0."""
     return Annulus(inner_radius, outer_radius, mass)
 
+
+
+def radial_support(radius, mass, weights, inertia=None) -> RadialSupport:
+    """A disk-shaped body with the radial support ``weights`` (K bins + rim; see
+    :class:`RadialSupport`); ``inertia`` defaults to the uniform disk's."""
+    return RadialSupport(radius, mass, weights, inertia)

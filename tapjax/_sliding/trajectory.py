@@ -21,7 +21,7 @@ from .friction import friction_wrench
 from .integrator import DEFAULT_RTOL, DEFAULT_S_MAX, Problem, SlideOptions, integrate, inputs_valid, rest, status_of
 from .slide import check_surface, slide
 
-__all__ = ["Trajectory", "slide_trajectory"]
+__all__ = ["Trajectory", "slide_trajectory", "SlideNodes", "slide_nodes", "evaluate_nodes", "poses_at"]
 
 
 @pytree_dataclass
@@ -47,7 +47,30 @@ class Trajectory:
         return self.status == RESULTS.converged
 
 
-def _trajectory_raw(body, surface, twist0, theta0, rate, opts, num, nodes):
+@pytree_dataclass
+class SlideNodes:
+    """The accepted integration nodes of one slide, from which :func:`poses_at` evaluates
+    the motion at any time (what a trajectory fit differentiates).
+
+    times (B,) [s] since the tap; poses (B, 3) world frame ``(x, y, theta)`` relative to
+    the start position (theta absolute); twists (B, 3) and accelerations (B, 3) world
+    frame; unused buffer rows repeat the last accepted node (index ``last``).
+    ``rest_pose`` (3,) and ``duration`` [s]: where and when the slide ends; ``status``
+    as for :class:`SlideResult`; ``valid``: the inputs were valid (else NaN values).
+    """
+
+    times: jax.Array
+    poses: jax.Array
+    twists: jax.Array
+    accelerations: jax.Array
+    last: jax.Array
+    rest_pose: jax.Array
+    duration: jax.Array
+    status: jax.Array
+    valid: jax.Array
+
+
+def _nodes_raw(body, surface, twist0, theta0, opts, nodes):
     valid = inputs_valid(body, surface, twist0, theta0)
     twist0 = jnp.where(valid, twist0, 0.0)
     theta0 = jnp.where(valid, theta0, 0.0)
@@ -72,13 +95,25 @@ def _trajectory_raw(body, surface, twist0, theta0, rate, opts, num, nodes):
     pose = by[:, 3:6]
     acc = jax.vmap(lambda tw_, th: friction_wrench(body, surface, tw_, th))(tw, pose[:, 2])
     acc = acc / jnp.stack([body.mass, body.mass, body.inertia])
-    times = jnp.arange(num, dtype=twist0.dtype) / rate
     rest_pose = jnp.concatenate([disp[:2], (disp[2] + theta0)[None]])
+    nan = lambda x: jnp.where(valid, x, jnp.nan)
+    return SlideNodes(t_n, nan(pose), nan(tw), nan(acc), n_acc, nan(rest_pose), nan(duration), status, valid)
+
+
+def evaluate_nodes(nd: SlideNodes, times):
+    """Poses and twists (world frame, positions relative to the start) of a slide at
+    ``times`` (K,) [s] since the tap: cubic Hermite between nodes, the exact
+    constant-deceleration tail beyond the last node, the rest pose after ``duration``;
+    times before the tap (``t < 0``) give the start pose with zero twist.  Smooth in the
+    times (what makes an unknown impact time fittable)."""
+    t_n, pose, tw, acc, n_acc = nd.times, nd.poses, nd.twists, nd.accelerations, nd.last
+    duration, rest_pose = nd.duration, nd.rest_pose
+    times = jnp.asarray(times, dtype=t_n.dtype)
     last_t = t_n[n_acc]
-    j = jnp.clip(jnp.searchsorted(t_n, times, side="right") - 1, 0, bu.shape[0] - 2)
+    j = jnp.clip(jnp.searchsorted(t_n, times, side="right") - 1, 0, t_n.shape[0] - 2)
     j = jnp.minimum(j, jnp.maximum(n_acc - 1, 0))
     ta, tb = t_n[j][:, None], t_n[j + 1][:, None]
-    tt = times[:, None]
+    tt = jnp.maximum(times, 0.0)[:, None]
     p_int = cubic_hermite(ta, tb, pose[j], pose[j + 1], tw[j], tw[j + 1], tt)
     v_int = cubic_hermite(ta, tb, tw[j], tw[j + 1], acc[j], acc[j + 1], tt)
     # beyond the last node: constant deceleration to rest (tail or pivot)
@@ -93,31 +128,53 @@ def _trajectory_raw(body, surface, twist0, theta0, rate, opts, num, nodes):
     at_rest = (times >= duration)[:, None]
     poses = jnp.where(at_rest, rest_pose, poses)
     twists = jnp.where(at_rest, 0.0, twists)
-    poses = jnp.where(valid, poses, jnp.nan)
-    twists = jnp.where(valid, twists, jnp.nan)
-    complete = times[-1] >= duration
-    return times, poses, twists, jnp.where(valid, duration, jnp.nan), status, complete
+    before = (times < 0)[:, None]
+    poses = jnp.where(before, pose[0], poses)
+    twists = jnp.where(before, 0.0, twists)
+    return poses, twists
 
 
 @functools.lru_cache(maxsize=None)
-def _differentiable_trajectory(num, nodes):
-    return explicit_jacobian(lambda args: _trajectory_raw(*args, num, nodes))
+def _differentiable_nodes(nodes):
+    return explicit_jacobian(lambda args: _nodes_raw(*args, nodes))
 
 
-@functools.partial(jax.jit, static_argnums=(6, 7))
-def _trajectory_jit(body, surface, twist0, theta0, rate, opts, num, nodes):
-    out = _differentiable_trajectory(num, nodes)((body, surface, twist0, theta0, rate, opts))
-    return Trajectory(*out)
+def slide_nodes(body, surface, twist0, theta0, opts: SlideOptions, nodes: int) -> SlideNodes:
+    """The integration nodes of one slide (traceable; ``nodes`` static: the buffer
+    length, at least the accepted steps + 1, else ``status`` is ``max_steps``).
+    Forward and reverse mode (explicit Jacobian) in every float input."""
+    return _differentiable_nodes(int(nodes))((body, surface, twist0, theta0, opts))
+
+
+def poses_at(body, surface, twist0, theta0, times, opts: SlideOptions, nodes: int):
+    """``(poses (K, 3), twists (K, 3), nodes)`` of a slide at ``times`` [s] since the tap
+    (traceable; see :func:`slide_nodes` and :func:`evaluate_nodes`)."""
+    nd = slide_nodes(body, surface, twist0, theta0, opts, nodes)
+    poses, twists = evaluate_nodes(nd, times)
+    return poses, twists, nd
+
+
+@functools.partial(jax.jit, static_argnums=(6,))
+def _trajectory_jit(body, surface, twist0, theta0, times, opts, nodes):
+    poses, twists, nd = poses_at(body, surface, twist0, theta0, times, opts, nodes)
+    poses = jnp.where(nd.valid, poses, jnp.nan)
+    twists = jnp.where(nd.valid, twists, jnp.nan)
+    complete = times[-1] >= nd.duration
+    return Trajectory(times, poses, twists, nd.duration, nd.status, complete)
 
 
 def slide_trajectory(body, surface, twist0, theta0=0.0, *, rate=500.0, num_samples: int | None = None,
-                     rtol=DEFAULT_RTOL, max_steps: int = 1024, s_max=DEFAULT_S_MAX, throw: bool = False) -> Trajectory:
-    """Sample a slide at ``rate`` [Hz] from the tap until rest (then padded with rest).
+                     times=None, rtol=DEFAULT_RTOL, max_steps: int = 1024, s_max=DEFAULT_S_MAX,
+                     throw: bool = False) -> Trajectory:
+    """Sample a slide at ``rate`` [Hz] from the tap until rest (then padded with rest),
+    or at given ``times``.
 
     ``twist0`` is the initial world-frame twist, ``theta0`` the initial orientation.
     ``num_samples`` (static: it sets the output length) fixes the number of samples;
     ``None`` runs :func:`slide` first and uses ``ceil(duration * rate) + 2`` samples (not
-    usable under ``jit``; pass a number there).  ``max_steps`` (static) sizes the buffer
+    usable under ``jit``; pass a number there).  ``times`` (K,) [s since the tap,
+    increasing; traced] replaces the fixed-rate grid (``rate`` and ``num_samples`` are
+    then ignored); times before the tap give the start pose.  ``max_steps`` (static) sizes the buffer
     of integration nodes and bounds the steps; ``rate``, ``rtol`` and ``s_max`` are
     traced.  Between integration nodes the pose and twist are cubic Hermite
     interpolants (using twist and friction acceleration as derivatives); the last
@@ -144,15 +201,21 @@ def slide_trajectory(body, surface, twist0, theta0=0.0, *, rate=500.0, num_sampl
     if int(max_steps) < 2:
         raise ValueError(f"max_steps must be an integer >= 2, got {max_steps}")
     opts = SlideOptions(rtol, max_steps, s_max)
-    if num_samples is None:
-        res = slide(body, surface, twist0, theta0, rtol=rtol, s_max=s_max)
-        dur = float(res.duration)
-        if not np.isfinite(dur) or not bool(res.converged):
-            raise ValueError("the slide did not come to rest (mu = 0?); pass num_samples explicitly")
-        num_samples = int(math.ceil(dur * rate)) + 2
-    if int(num_samples) < 2:
-        raise ValueError(f"num_samples must be >= 2, got {num_samples}")
-    rate = jnp.asarray(rate, twist0.dtype)
-    tr = _trajectory_jit(body, surface, twist0, theta0, rate, opts, int(num_samples), int(max_steps) + 1)
+    if times is not None:
+        times = jnp.asarray(times, dtype=twist0.dtype)
+        if times.ndim != 1 or times.shape[0] < 1:
+            raise ValueError(f"times must be a 1-D array of sample times [s], got shape {times.shape}")
+        check_finite(("times",), (times,))
+    else:
+        if num_samples is None:
+            res = slide(body, surface, twist0, theta0, rtol=rtol, s_max=s_max)
+            dur = float(res.duration)
+            if not np.isfinite(dur) or not bool(res.converged):
+                raise ValueError("the slide did not come to rest (mu = 0?); pass num_samples explicitly")
+            num_samples = int(math.ceil(dur * rate)) + 2
+        if int(num_samples) < 2:
+            raise ValueError(f"num_samples must be >= 2, got {num_samples}")
+        times = jnp.arange(int(num_samples), dtype=twist0.dtype) / jnp.asarray(rate, twist0.dtype)
+    tr = _trajectory_jit(body, surface, twist0, theta0, times, opts, int(max_steps) + 1)
     check_status(tr.status, throw, "slide_trajectory did not come to rest")
     return tr
