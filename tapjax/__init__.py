@@ -139,6 +139,7 @@ from .fitting import (
     save_trials as save_trials,
     simulate_trials as simulate_trials,
     thesis_estimates as thesis_estimates,
+    velocity_profiles as velocity_profiles,
     impact_data_from_arrays as impact_data_from_arrays,
     load_impact_dataset as load_impact_dataset,
     predict_impulses as predict_impulses,

@@ -31,3 +31,24 @@ def reproduce_quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce_quick")
     rc = cli.main(["reproduce", "--quick", "--out", str(out)])
     return rc, out
+
+
+DISK_TRIALS = dict(radius=0.048, mass=0.1, mu=0.17, torque_scale=3.0, markers=[[-0.035, 0.0], [0.035, 0.0]],
+                   # trials "2" and "4" are pure translations
+                   twists=[(0.3, 0.05, 5.0), (0.25, -0.1, -8.0), (0.35, 0.0, 0.0), (0.2, 0.1, 12.0),
+                           (0.32, -0.04, 0.0), (0.28, 0.12, -3.0)])
+
+
+@pytest.fixture(scope="session")
+def disk_trials():
+    """Six simulated disk trials (500 Hz, 0.1 mm marker noise, markers 70 mm apart) shared
+    by the fitting and CLI tests, so that their fits share one compiled program."""
+    from types import SimpleNamespace
+
+    import tapjax as tj
+
+    c = DISK_TRIALS
+    body = tj.disk(c["radius"], c["mass"])
+    surface = tj.Surface(c["mu"], torque_scale=c["torque_scale"])
+    ts = tj.simulate_trials(body, surface, c["twists"], markers=c["markers"], noise=1e-4, seed=1)
+    return SimpleNamespace(trials=ts, body=body, surface=surface, truth=ts.metadata["truth"], **c)

@@ -34,7 +34,7 @@ ALLOWED_THIRD_PARTY = {
     # package -> extra third-party modules it may import (jax and numpy are allowed everywhere)
     "fitting": {"optax", "scipy", "pandas", "tqdm"},
     "batch": {"pandas", "tqdm"},
-    "cli": {"tqdm"},
+    "cli": {"tqdm", "matplotlib"},
     "experiments": {"matplotlib", "scipy", "optax"},
 }
 STDLIB_OK = {"__future__", "dataclasses", "functools", "math", "typing", "os", "sys", "pathlib", "argparse", "json",

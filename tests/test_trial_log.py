@@ -164,10 +164,12 @@ SPECS = [
     {"shape": "points", "points": [[0.1, 0.3], [0.2, 0.3], [0.15, 0.4]], "masses": [0.1, 0.2, 0.05]},
     {"shape": "ellipse", "a": 0.06, "b": 0.02, "mass": 0.1},
     {"shape": "ellipse", "a": 0.06, "b": 0.02, "mass": 0.1, "panels": 40},
+    {"shape": "radial_support", "radius": 0.05, "mass": 0.2, "weights": [0.3, 0.2, 0.5]},
+    {"shape": "radial_support", "radius": 0.05, "mass": 0.2, "weights": [0.3, 0.7], "inertia": 1e-4},
 ]
 
 
-@pytest.mark.parametrize("spec", SPECS, ids=lambda s: s["shape"] + ("+panels" if "panels" in s else ""))
+@pytest.mark.parametrize("spec", SPECS, ids=lambda s: s["shape"] + ("+panels" if "panels" in s else "") + ("+inertia" if "inertia" in s else ""))
 def test_body_spec_round_trip(spec):
     body = body_from_spec(spec)
     again = body_spec(body)
@@ -181,7 +183,10 @@ def test_body_spec_round_trip(spec):
     if spec["shape"] == "ellipse":
         assert ("panels" in again) == ("panels" in spec) and rebuilt.panels == body.panels
     assert body_spec(body_from_spec({k: np.float64(v) if k == "mass" else v for k, v in spec.items()})) == again
-    assert set(BODY_SHAPES) == {"disk", "ring", "annulus", "rectangle", "polygon", "points", "ellipse"}
+    if spec["shape"] == "radial_support":
+        assert ("inertia" in again) == ("inertia" in spec)
+    assert set(BODY_SHAPES) == {"disk", "ring", "annulus", "rectangle", "polygon", "points", "ellipse",
+                                "radial_support"}
 
 
 def test_body_without_spec_and_spec_of_strikers():

@@ -55,7 +55,8 @@ class SlideNodes:
     times (B,) [s] since the tap; poses (B, 3) world frame ``(x, y, theta)`` relative to
     the start position (theta absolute); twists (B, 3) and accelerations (B, 3) world
     frame; unused buffer rows repeat the last accepted node (index ``last``).
-    ``rest_pose`` (3,) and ``duration`` [s]: where and when the slide ends; ``status``
+    (NaN when not computed, ``accelerations=False``: then :func:`evaluate_nodes` gives
+    positions only).  ``rest_pose`` (3,) and ``duration`` [s]: where and when the slide ends; ``status``
     as for :class:`SlideResult`; ``valid``: the inputs were valid (else NaN values).
     """
 
@@ -70,7 +71,7 @@ class SlideNodes:
     valid: jax.Array
 
 
-def _nodes_raw(body, surface, twist0, theta0, opts, nodes):
+def _nodes_raw(body, surface, twist0, theta0, opts, nodes, accelerations=True):
     valid = inputs_valid(body, surface, twist0, theta0)
     twist0 = jnp.where(valid, twist0, 0.0)
     theta0 = jnp.where(valid, theta0, 0.0)
@@ -93,8 +94,11 @@ def _nodes_raw(body, surface, twist0, theta0, opts, nodes):
     r = r0 * bu
     tw = jnp.stack([r * nn[:, 0], r * nn[:, 1], r * nn[:, 2] / k], axis=-1)
     pose = by[:, 3:6]
-    acc = jax.vmap(lambda tw_, th: friction_wrench(body, surface, tw_, th))(tw, pose[:, 2])
-    acc = acc / jnp.stack([body.mass, body.mass, body.inertia])
+    if accelerations:
+        acc = jax.vmap(lambda tw_, th: friction_wrench(body, surface, tw_, th))(tw, pose[:, 2])
+        acc = acc / jnp.stack([body.mass, body.mass, body.inertia])
+    else:  # positions only (a trajectory fit): the loads at the nodes cost ~40 % of a slide
+        acc = jnp.full_like(tw, jnp.nan)
     rest_pose = jnp.concatenate([disp[:2], (disp[2] + theta0)[None]])
     nan = lambda x: jnp.where(valid, x, jnp.nan)
     return SlideNodes(t_n, nan(pose), nan(tw), nan(acc), n_acc, nan(rest_pose), nan(duration), status, valid)
@@ -135,23 +139,32 @@ def evaluate_nodes(nd: SlideNodes, times):
 
 
 @functools.lru_cache(maxsize=None)
-def _differentiable_nodes(nodes):
-    return explicit_jacobian(lambda args: _nodes_raw(*args, nodes))
+def _differentiable_nodes(nodes, accelerations):
+    return explicit_jacobian(lambda args: _nodes_raw(*args, nodes, accelerations))
 
 
-def slide_nodes(body, surface, twist0, theta0, opts: SlideOptions, nodes: int) -> SlideNodes:
+def slide_nodes(body, surface, twist0, theta0, opts: SlideOptions, nodes: int, *, reverse: bool = True,
+                accelerations: bool = True) -> SlideNodes:
     """The integration nodes of one slide (traceable; ``nodes`` static: the buffer
     length, at least the accepted steps + 1, else ``status`` is ``max_steps``).
-    Forward and reverse mode (explicit Jacobian) in every float input."""
-    return _differentiable_nodes(int(nodes))((body, surface, twist0, theta0, opts))
+
+    ``reverse=True``: forward and reverse mode (explicit Jacobian) in every float input;
+    ``False``: forward mode only (``jacfwd`` through the loop: compiles faster and runs
+    ~15 % faster -- what a Gauss-Newton fit needs).  ``accelerations=False`` skips the
+    loads at the nodes (positions only)."""
+    if reverse:
+        return _differentiable_nodes(int(nodes), bool(accelerations))((body, surface, twist0, theta0, opts))
+    return _nodes_raw(body, surface, twist0, theta0, opts, int(nodes), bool(accelerations))
 
 
-def poses_at(body, surface, twist0, theta0, times, opts: SlideOptions, nodes: int):
-    """``(poses (K, 3), twists (K, 3), nodes)`` of a slide at ``times`` [s] since the tap
-    (traceable; see :func:`slide_nodes` and :func:`evaluate_nodes`)."""
-    nd = slide_nodes(body, surface, twist0, theta0, opts, nodes)
-    poses, twists = evaluate_nodes(nd, times)
-    return poses, twists, nd
+def poses_at(body, surface, twist0, theta0, times, opts: SlideOptions, nodes: int, *, reverse: bool = True,
+             twists: bool = True):
+    """``(poses (K, 3), twists (K, 3) or None, nodes)`` of a slide at ``times`` [s] since
+    the tap (traceable; see :func:`slide_nodes` and :func:`evaluate_nodes`;
+    ``twists=False``: positions only, cheaper)."""
+    nd = slide_nodes(body, surface, twist0, theta0, opts, nodes, reverse=reverse, accelerations=twists)
+    poses, tw = evaluate_nodes(nd, times)
+    return poses, (tw if twists else None), nd
 
 
 @functools.partial(jax.jit, static_argnums=(6,))

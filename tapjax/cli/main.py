@@ -5,8 +5,11 @@ repository's ``experiments/`` folder, installed with the package as
 ``tapjax.experiments``) and writes their CSV/PNG files and an ``index.md``
 summary; ``tapjax slide`` simulates one slide from flags, ``tapjax solve`` finds the
 twist for a wanted displacement (exit status 3 when it did not converge), ``tapjax
-strike`` resolves one strike and ``tapjax fit-impacts`` fits the impact model to logged
-impacts (exit status 3 when the fit did not converge).  The CLI turns on float64.
+strike`` resolves one strike, ``tapjax fit-impacts`` fits the impact model to logged
+impacts and ``tapjax fit-slides LOG`` fits mu, the torque scale (and e, mu_r, the rim
+fraction) to a logged set of tap trials, with ``--plot DIR`` for measured-vs-fitted
+velocity profiles and residual figures (both: exit status 3 when the fit did not
+converge, 2 for bad input).  The CLI turns on float64.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import sys
 import time
 from pathlib import Path
 
+from .fit_slides import add_parser as add_fit_slides_parser
 from .reproduce import load_experiments
 
 SHAPES = ("disk", "ring", "annulus", "ellipse", "rectangle", "square", "barbell")
@@ -277,6 +281,7 @@ def build_parser():
     fp.add_argument("--steps", type=int, default=1500, help="optimiser steps")
     fp.add_argument("--json", action="store_true", help="print JSON")
     fp.set_defaults(func=cmd_fit_impacts)
+    add_fit_slides_parser(sub)
     return p
 
 

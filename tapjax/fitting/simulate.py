@@ -12,6 +12,7 @@ noisy markers (a least-squares rigid fit).  The true values are kept in
 
 from __future__ import annotations
 
+import functools
 import math
 
 import jax
@@ -40,14 +41,24 @@ def _strike_many(body, striker, model, contact, normal, speed, incidence, pose):
     return jax.vmap(one)(contact, normal, speed, incidence, pose)
 
 
-def _sample_many(body, surface, twist0, theta0, times, rtol, nodes):
-    opts = SlideOptions(rtol, nodes - 1, 18.0)
-
+@functools.partial(jax.jit, static_argnums=(6,))
+def _sample_jit(body, surface, twist0, theta0, times, opts, nodes):
     def one(tw, th, tt):
-        rel, _, nd = poses_at(body, surface, tw, th, tt, opts, nodes)
+        rel, _, nd = poses_at(body, surface, tw, th, tt, opts, nodes, reverse=False, twists=False)
         return rel, nd.duration, nd.status
 
-    return jax.jit(jax.vmap(one))(twist0, theta0, times)
+    return jax.vmap(one)(twist0, theta0, times)
+
+
+def _sample_many(body, surface, twist0, theta0, times, rtol, nodes):
+    """Slides sampled at ``times`` (N, K); N padded to a multiple of 8 and K to one of 64
+    (so that simulating other trials reuses the compiled program)."""
+    n, k = times.shape
+    n_pad, k_pad = -(-n // 8) * 8, -(-k // 64) * 64
+    idx = np.r_[np.arange(n), np.full(n_pad - n, n - 1)]
+    tt = jnp.concatenate([times, jnp.repeat(times[:, -1:], k_pad - k, axis=1)], axis=1)[idx]
+    rel, dur, st = _sample_jit(body, surface, twist0[idx], theta0[idx], tt, SlideOptions(rtol, 4 * nodes, 18.0), nodes)
+    return rel[:n, :k], dur[:n], st[:n]
 
 
 def simulate_trials(body, surface, twists0=None, *, poses0=None, striker=None, contact_model=None, contacts=None,

@@ -36,8 +36,11 @@ trial's unknowns couple only to the shared parameters -- and are solved by the S
 complement (cost linear in the number of trials).  A step is accepted when it lowers the
 cost with every slide converged and the parameters valid; the fit *converges* when an
 accepted step lowers the cost by less than ``ftol`` (relative) and changes no
-parameter by more than ``xtol`` of its scale, or when the scaled gradient is below
-``gtol``.  Otherwise the status says why (``max_steps``: iterations exhausted;
+parameter by more than ``xtol`` of its scale, when the scaled gradient is below
+``gtol``, or -- statistically -- when a step changes ``chi^2 = RSS / sigma^2`` by less
+than ``chi2_tol`` and every shared parameter by less than 1e-3 of its standard error (an
+impact time whose optimum sits at a sample instant, where the cost has a kink, may then
+still dither within its own error bar).  Otherwise the status says why (``max_steps``: iterations exhausted;
 ``not_converged``: no step lowers the cost; ``nonfinite``).
 
 Error bars
@@ -134,6 +137,23 @@ def _onset(trial, noise):
     return max(int(moving[0]) - 1, 0)
 
 
+_TRACE = False
+_MAX_NODES = 1025  # the largest node buffer the fit grows to (a step needing more is rejected)
+_CHUNK_STEP = 8  # trials per compiled evaluation: rounded up to a multiple of this (padding discarded)
+_K_STEP = 64  # sample axis padded to a multiple of this
+
+
+def _pad_chunk(data, c, _CHUNK):
+    """The trials ``c`` of ``data``, padded to ``_CHUNK`` with copies of the last one."""
+    n = c.stop - c.start
+
+    def pad(x):
+        x = x[c]
+        return jnp.concatenate([x, jnp.repeat(x[-1:], _CHUNK - n, axis=0)]) if n < _CHUNK else x
+
+    return jax.tree_util.tree_map(pad, data)
+
+
 def _line_fit(t, x):
     A = np.stack([np.ones_like(t), t], axis=-1)
     coef, *_ = np.linalg.lstsq(A, x, rcond=None)
@@ -142,14 +162,15 @@ def _line_fit(t, x):
 
 # ----------------------------------------------------------------------------- model
 
-def _make_residual(params, mode, body, known, markers, length, striker, law, opts, nodes):
-    """``residual(p, q, data_i) -> (r (R,), status)`` of one trial."""
+def _make_model(params, mode, body, known, striker, law, opts, nodes, twists=False):
+    """``model(p, q, t, contact, normal) -> (pose (K, 3), twist (K, 3), twist0, striker
+    point (K, 2), status)``: one trial's world-frame motion at the times ``t``."""
     index = {k: i for i, k in enumerate(params)}
 
     def value(p, name):
         return p[index[name]] if name in index else known[name]
 
-    def residual(p, q, t, obs, mask, s_obs, s_mask, contact, normal):
+    def model(p, q, t, contact, normal):
         surface = Surface(value(p, "mu"), known["g"], value(p, "torque_scale"))
         b = body
         if "rim_fraction" in index:
@@ -159,7 +180,7 @@ def _make_residual(params, mode, body, known, markers, length, striker, law, opt
         if mode == "slide":
             twist0, t0 = q[3:6], q[6]
             status0 = jnp.asarray(RESULTS.converged)
-            r_s = jnp.zeros((0,), q.dtype)
+            s_pt = jnp.zeros((t.shape[0], 2), q.dtype)
         else:
             t0, vs, pc = q[3], q[4:6], q[6:8]
             cm = ContactModel(value(p, "mu_r"), value(p, "e"), law)
@@ -169,24 +190,47 @@ def _make_residual(params, mode, body, known, markers, length, striker, law, opt
             incidence = jnp.arctan2(n_w[0] * vs[1] - n_w[1] * vs[0], jnp.dot(n_w, vs))
             hit = strike(b, striker, contact=contact, normal=normal, speed=speed, incidence=incidence,
                          contact_model=cm, pose=pose0)
-            twist0 = hit.twist
-            status0 = hit.status
-            pred_s = pc[None, :] + vs[None, :] * (t - t0)[:, None]
-            r_s = ((pred_s - s_obs) * s_mask[:, None]).reshape(-1)
-        rel, _, nd = poses_at(b, surface, twist0, pose0[2], t - t0, opts, nodes)
+            twist0, status0 = hit.twist, hit.status
+            s_pt = pc[None, :] + vs[None, :] * (t - t0)[:, None]
+        rel, tw, nd = poses_at(b, surface, twist0, pose0[2], t - t0, opts, nodes, reverse=False, twists=twists)
         pose = jnp.concatenate([pose0[None, :2] + rel[:, :2], rel[:, 2:]], axis=-1)
-        r = ((_predicted(pose, markers, length) - obs) * mask[:, None]).reshape(-1)
         status = jnp.where(status0 != RESULTS.converged, status0, nd.status)
-        return jnp.concatenate([r, r_s]), status, twist0
+        return pose, tw, twist0, s_pt, status
+
+    return model
+
+
+def _make_residual(params, mode, body, known, markers, length, striker, law, opts, nodes):
+    """``residual(p, q, data_i) -> (r (R,), status, twist0)`` of one trial."""
+    model = _make_model(params, mode, body, known, striker, law, opts, nodes)
+
+    def residual(p, q, t, obs, mask, s_obs, s_mask, contact, normal):
+        pose, _, twist0, s_pt, status = model(p, q, t, contact, normal)
+        r = ((_predicted(pose, markers, length) - obs) * mask[:, None]).reshape(-1)
+        if mode == "striker":
+            r = jnp.concatenate([r, ((s_pt - s_obs) * s_mask[:, None]).reshape(-1)])
+        return r, status, twist0
 
     return residual
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled_model(key):
+    """Jitted, trial-vmapped :func:`_make_model` (for predictions and plots)."""
+    params, mode, law, nodes = key
+
+    def run(p, q, t, contact, normal, body, known, striker, opts):
+        model = _make_model(params, mode, body, known, striker, law, opts, nodes, twists=True)
+        return jax.vmap(lambda qi, ti, ci, ni: model(p, qi, ti, ci, ni))(q, t, contact, normal)
+
+    return jax.jit(run)
 
 
 @functools.lru_cache(maxsize=32)
 def _compiled(key):
     """One jitted ``evaluate(p, q, data, body, known, markers, striker, opts)`` per
     static configuration (reused across fits: new data or values do not recompile)."""
-    params, mode, law, nodes, has_markers, with_jac = key
+    params, mode, law, nodes, has_markers = key
 
     def evaluate(p, q, data, body, known, markers, length, striker, opts):
         res = _make_residual(params, mode, body, known, markers if has_markers else None, length, striker, law,
@@ -197,8 +241,6 @@ def _compiled(key):
                 r, st, tw = res(p_, q_, *d)
                 return r, (r, st, tw)
 
-            if not with_jac:
-                return f(p, qi)[1] + (None, None)
             (ja, jb), (r, st, tw) = jax.jacfwd(f, argnums=(0, 1), has_aux=True)(p, qi)
             return r, st, tw, ja, jb
 
@@ -216,7 +258,8 @@ def _schur_solve(r, A, B, lam):
 
     r (N, R), A (N, R, P), B (N, R, Q); Marquardt damping ``lam * diag(J^T J)`` (the
     diagonal floored at 1e-12 of its largest entry, so a parameter the data do not see
-    gets a zero step instead of a singular system).  Returns (dp (P,), dq (N, Q))."""
+    gets a zero step instead of a singular system).  Returns (dp (P,), dq (N, Q), the
+    predicted decrease of the cost)."""
     U = np.einsum("nri,nrj->nij", B, B)
     W = np.einsum("nri,nrj->nij", B, A)
     V = np.einsum("nri,nrj->ij", A, A)
@@ -235,7 +278,10 @@ def _schur_solve(r, A, B, lam):
     rhs = gp - np.einsum("nji,nj->i", W, Ug)
     dp = -np.linalg.solve(S, rhs) if S.size else np.zeros(0)
     dq = -(Ug + np.einsum("nij,j->ni", UW, dp))
-    return dp, dq
+    # the decrease of the cost the linear model predicts for this step
+    Jd = np.einsum("nri,i->nr", A, dp) + np.einsum("nri,ni->nr", B, dq)
+    pred = -float(np.sum(Jd * r)) - 0.5 * float(np.sum(Jd * Jd))
+    return dp, dq, pred
 
 
 def _covariances(A, B, sigma2, p):
@@ -296,8 +342,8 @@ def _check_params(params, mode, body):
 
 def fit_slides(trials: TrialSet, params=("mu", "torque_scale"), *, body=None, mode=None, method="trajectory",
                initial=None, known=None, law="poisson", striker=None, noise=None, striker_window=0.03,
-               rtol=1e-8, max_steps=512, max_iterations=60, ftol=1e-10, xtol=1e-7, gtol=1e-10,
-               progress=False, throw=False) -> SlideFit:
+               rtol=1e-8, max_steps=128, max_iterations=60, ftol=1e-10, xtol=1e-7, gtol=1e-10, chi2_tol=0.1,
+               chunk=None, progress=False, throw=False) -> SlideFit:
     """Fit the shared friction parameters ``params`` to logged trials (see the module
     docstring for the model, the solver and the error bars).
 
@@ -322,8 +368,17 @@ def fit_slides(trials: TrialSet, params=("mu", "torque_scale"), *, body=None, mo
     noise : the position noise [m] used to detect the motion onset (default: estimated
         from the rest samples before it).  ``striker_window`` [s]: how long before the
         impact the striker is taken to move uniformly.
-    rtol, max_steps : of the slides (``max_steps`` static: integration nodes kept).
-    max_iterations, ftol, xtol, gtol : Levenberg-Marquardt stopping rules.
+    rtol, max_steps : of the slides; ``max_steps`` sizes the buffer of integration
+        nodes kept per slide (static); when a slide at the starting values needs more,
+        the buffer doubles (and the evaluation recompiles) up to 1024 nodes; later, a
+        step whose slides need more is rejected like one that raises the cost.
+    max_iterations, ftol, xtol, gtol, chi2_tol : Levenberg-Marquardt stopping rules
+        (see the module docstring).
+    chunk : trials per compiled evaluation (static; the last chunk is padded with
+        discarded copies); default: all trials in one chunk, their number rounded up to a
+        multiple of 8 (wide batches run fastest; a refit of up to 8 trials, or of as many
+        after rounding, reuses the compiled program -- the sample axis is padded to a
+        multiple of 64 for the same reason).  Results do not depend on it.
     progress : a progress bar (``tqdm``) over the iterations.  ``throw``: raise when
         not converged.
 
@@ -362,38 +417,69 @@ def fit_slides(trials: TrialSet, params=("mu", "torque_scale"), *, body=None, mo
         striker = trials.striker if striker is None else striker
         if striker is None:
             raise ValueError("striker: mode='striker' needs the striker (the sidecar's 'striker' entry or striker=)")
+        for k in _STRIKER_PARAMS:
+            if k not in params and k not in known:
+                raise ValueError(f"known: mode='striker' needs {k}: fit it (params=(..., {k!r})) or hold it fixed "
+                                 f"(known={{{k!r}: value}}; the thesis takes mu_r ~ 0.15-0.2, section 6.1.2)")
     markers = trials.marker_geometry
     use_markers = markers is not None and all(tr.markers is not None for tr in trials)
     length = float(body.radius_of_gyration)
     data, q0, p_start, noise = _prepare(trials, body, params, mode, initial, known, use_markers, length, noise,
                                         striker_window)
-    opts = SlideOptions(rtol, max_steps, 18.0)
-    nodes = int(max_steps) + 1
     law_key = law
-    ev = _compiled((params, mode, law_key, nodes, use_markers, True))
+    # the node buffer grows (doubling, recompiling) when a slide needs more steps
+    buf = {"nodes": int(max_steps) + 1}
+
+    def program():
+        n = buf["nodes"]
+        return _compiled((params, mode, law_key, n, use_markers)), SlideOptions(rtol, 4 * n, 18.0), n
     known_j = {k: jnp.asarray(v, jnp.result_type(float)) for k, v in known.items()}
     mk = jnp.asarray(markers if use_markers else np.zeros((1, 2)), jnp.result_type(float))
     st_j = striker if mode == "striker" else None
     data_j = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.result_type(float)), data)
 
-    def evaluate(p, q):
-        r, st, tw, A, B = ev(jnp.asarray(p), jnp.asarray(q), data_j, body, known_j, mk, length, st_j, opts)
-        return np.asarray(r), np.asarray(st), np.asarray(tw), np.asarray(A), np.asarray(B)
+    N = len(trials)
+    _CHUNK = -(-N // _CHUNK_STEP) * _CHUNK_STEP if chunk is None else int(chunk)
+    chunks = [slice(i, min(i + _CHUNK, N)) for i in range(0, N, _CHUNK)]
+    data_c = [_pad_chunk(data_j, c, _CHUNK) for c in chunks]
+
+    if _TRACE:
+        print(f"prepared: {time.perf_counter() - t_start:.1f} s")
+
+    def evaluate(p, q, grow=False):
+        # fixed-size chunks of trials: one compiled program serves every number of trials
+        while True:
+            ev, opts, n = program()
+            outs = []
+            for c, d in zip(chunks, data_c):
+                qc = np.concatenate([q[c], np.repeat(q[c.stop - 1:c.stop], _CHUNK - (c.stop - c.start), axis=0)])
+                o = ev(jnp.asarray(p), jnp.asarray(qc), d, body, known_j, mk, length, st_j, opts)
+                outs.append([np.asarray(x)[: c.stop - c.start] for x in o])
+            out = tuple(np.concatenate(parts) for parts in zip(*outs))
+            if _TRACE:
+                print(f"evaluate: nodes {n}, {time.perf_counter() - t_start:.1f} s")
+            if grow and np.any(out[1] == RESULTS.max_steps) and n < _MAX_NODES:
+                buf["nodes"] = 2 * n - 1
+                continue
+            return out
 
     def valid(p):
         return all(_RANGES[k][0] <= v <= _RANGES[k][1] and (k not in ("mu", "torque_scale") or v > 0)
                    for k, v in zip(params, p))
 
     p, q = np.asarray(p_start, float), np.asarray(q0, float)
-    r, st, tw, A, B = evaluate(p, q)
+    r, st, tw, A, B = evaluate(p, q, grow=True)
     if not np.all(np.isfinite(r)) or np.any(st != RESULTS.converged):
         bad = [trials.ids[i] for i in np.nonzero((st != RESULTS.converged) | ~np.all(np.isfinite(r), axis=1))[0]]
+        names = sorted({RESULTS.name(int(c)) for c in st})
         raise ValueError(f"initial: the simulation fails at the starting values for trials {bad} "
-                         f"(status {sorted(set(st.tolist()))}); pass initial= closer to the data")
+                         f"(status {names}); pass initial= closer to the data")
     cost = 0.5 * float(np.sum(r * r))
+    n_res = int(np.sum(data.mask)) * data.obs.shape[-1] + int(np.sum(data.s_mask)) * 2
+    n_unk = len(params) + q.size
     p_scale = np.maximum(np.abs(p), 1e-3)
     q_scale = _local_scales(q, mode, length)
-    lam, status, message, it = 1e-3, RESULTS.max_steps, "iteration limit reached", 0
+    lam, nu, status, message, it, small = 1e-3, 2.0, RESULTS.max_steps, "iteration limit reached", 0, 0
     bar = _progress(progress, max_iterations)
     for it in range(1, max_iterations + 1):
         gp = np.einsum("nri,nr->i", A, r)
@@ -403,8 +489,11 @@ def fit_slides(trials: TrialSet, params=("mu", "torque_scale"), *, body=None, mo
             status, message = RESULTS.converged, "gradient below gtol"
             break
         accepted = False
-        for _ in range(30):
-            dp, dq = _schur_solve(r, A, B, lam)
+        sigma2_hat = 2.0 * cost / max(n_res - n_unk, 1)
+        for attempt in range(30):
+            dp, dq, pred = _schur_solve(r, A, B, lam)
+            if attempt == 0:
+                pred_first = pred
             p_new, q_new = p + dp, q + dq
             if valid(p_new):
                 r_n, st_n, tw_n, A_n, B_n = evaluate(p_new, q_new)
@@ -412,34 +501,92 @@ def fit_slides(trials: TrialSet, params=("mu", "torque_scale"), *, body=None, mo
                 if np.isfinite(cost_n) and np.all(st_n == RESULTS.converged) and cost_n < cost:
                     accepted = True
                     break
-            lam *= 4.0
+            lam *= nu  # Nielsen's update: grow faster after each rejection
+            nu *= 2.0
             if lam > 1e16:
                 break
         if not accepted:
-            status, message = RESULTS.not_converged, "no step lowers the cost (Levenberg-Marquardt damping exhausted)"
+            if 2.0 * pred_first / sigma2_hat < chi2_tol:
+                # at the optimum to the model's resolution: the remaining predicted decrease
+                # is statistically nil (and below the integration's accuracy)
+                status, message = RESULTS.converged, (f"at the optimum: the predicted chi^2 decrease "
+                                                      f"({2.0 * pred_first / sigma2_hat:.2g}) is below chi2_tol")
+            else:
+                status, message = RESULTS.not_converged, ("no step lowers the cost (Levenberg-Marquardt damping "
+                                                          "exhausted)")
             break
         step = max(np.max(np.abs(dp) / p_scale, initial=0.0), np.max(np.abs(dq) / q_scale, initial=0.0))
         decrease = (cost - cost_n) / max(cost, 1e-300)
+        cost_prev = cost
+        if _TRACE: print(f"it {it} cost {cost_n:.6e} dec {decrease:.2e} step {step:.2e} lam {lam:.1e} p {p_new}", np.unravel_index(np.argmax(np.abs(dq) / q_scale), dq.shape), dq.flat[np.argmax(np.abs(dq) / q_scale)])
         p, q, r, st, tw, A, B, cost = p_new, q_new, r_n, st_n, tw_n, A_n, B_n, cost_n
-        lam = max(lam / 3.0, 1e-12)
+        rho = (cost_prev - cost) / max(pred, 1e-300)  # actual over predicted decrease
+        lam = max(lam * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-12)
+        nu = 2.0
         if bar is not None:
             bar.update(1)
             bar.set_postfix(cost=f"{cost:.4g}")
         if decrease <= ftol and step <= xtol or decrease <= ftol * 1e-3:
             status, message = RESULTS.converged, "relative cost decrease below ftol and step below xtol"
             break
+        # statistically converged: the step changes chi^2 by less than chi2_tol and moves
+        # every shared parameter by less than 1e-3 of its standard error (a per-trial
+        # impact time may still dither at a sample instant, where the cost has a kink)
+        sigma2_hat = 2.0 * cost / max(n_res - n_unk, 1)
+        dchi2 = 2.0 * (cost_prev - cost) / sigma2_hat
+        small = small + 1 if dchi2 < chi2_tol else 0
+        if small:
+            sd = np.sqrt(np.abs(np.diag(_covariances(A, B, sigma2_hat, p)[0])))
+            if np.all(np.abs(dp) <= 1e-3 * sd):
+                status, message = RESULTS.converged, (f"chi^2 changes by < {chi2_tol:g} and the shared parameters by "
+                                                      "< 1e-3 standard errors per step")
+                break
+            if small >= 3:
+                # three steps in a row that change chi^2 by less than chi2_tol: the data no
+                # longer distinguish the values (a poorly determined parameter drifting along
+                # a flat valley); its error bar says how little it is known
+                status, message = RESULTS.converged, (f"chi^2 changed by < {chi2_tol:g} in three successive steps (a "
+                                                      "parameter may be poorly determined: see identifiability())")
+                break
     if bar is not None:
         bar.close()
     if not np.isfinite(cost):
         status, message = RESULTS.nonfinite, "non-finite cost"
-    n_res = int(np.sum(data.mask)) * data.obs.shape[-1] + int(np.sum(data.s_mask)) * 2
-    n_unk = len(params) + q.size
     sigma2 = 2.0 * cost / max(n_res - n_unk, 1)
     cov_p, cov_q, fisher = _covariances(A, B, sigma2, p)
     if throw and status != RESULTS.converged:
         raise RuntimeError(f"fit_slides did not converge: {RESULTS.name(status)} ({message})")
-    return _result(trials, params, p, q, cov_p, cov_q, fisher, r, st, tw, data, sigma2, cost, status, message, it,
-                   t_start, method, mode, known, length)
+    _, opts, nodes = program()
+    run = _compiled_model((params, mode, law_key, nodes))
+    p_fit, q_fit = jnp.asarray(p), jnp.asarray(q)
+
+    def predict(times=None):
+        """``{trial id: (times (K,), poses (K, 3), twists (K, 3))}`` of the fitted model,
+        world frame, at ``times`` (one array for every trial, or ``{id: array}``; default
+        the logged sample times)."""
+        if times is None:
+            tl = [tr.t for tr in trials]
+        elif isinstance(times, dict):
+            tl = [np.asarray(times[tid], float) for tid in trials.ids]
+        else:
+            tl = [np.asarray(times, float)] * len(trials)
+        K = -(-max(x.shape[0] for x in tl) // _K_STEP) * _K_STEP
+        tt = np.stack([np.concatenate([x, np.full(K - x.shape[0], x[-1])]) for x in tl])
+        poses, twists = [], []
+        for c in chunks:
+            n = c.stop - c.start
+            sel = np.r_[np.arange(c.start, c.stop), np.full(_CHUNK - n, c.stop - 1)]
+            out = run(p_fit, q_fit[sel], jnp.asarray(tt[sel]), data_j.contact[sel], data_j.normal[sel], body, known_j,
+                      st_j, opts)
+            poses.append(np.asarray(out[0])[:n])
+            twists.append(np.asarray(out[1])[:n])
+        pose, twist = np.concatenate(poses), np.concatenate(twists)
+        return {tid: (tl[i], pose[i, : tl[i].shape[0]], twist[i, : tl[i].shape[0]])
+                for i, tid in enumerate(trials.ids)}
+
+    fit = _result(trials, params, p, q, cov_p, cov_q, fisher, r, st, tw, data, sigma2, cost, status, message, it,
+                  t_start, method, mode, known, length)
+    return dataclasses.replace(fit, predict=predict)
 
 
 def _progress(progress, total):
@@ -488,7 +635,7 @@ def _prepare(trials, body, params, mode, initial, known, use_markers, length, no
     from .thesis_procedure import thesis_estimates
 
     N = len(trials)
-    K = max(tr.num_samples for tr in trials)
+    K = -(-max(tr.num_samples for tr in trials) // _K_STEP) * _K_STEP  # padded: fewer recompilations
     if noise is None:
         noise = _estimate_noise(trials)
     est = thesis_estimates(trials, length=length)
@@ -515,10 +662,11 @@ def _prepare(trials, body, params, mode, initial, known, use_markers, length, no
             raise ValueError(f"trial {tr.id!r}: moving from its first sample; the fit needs rest samples before the "
                              "impact")
         pose0 = tr.pose[: j + 1].mean(axis=0)
-        t0 = float(est.t_impact[i]) if np.isfinite(est.t_impact[i]) else float(tr.t[j] + 0.5 * (tr.t[j + 1] - tr.t[j]))
+        t0, tw = _start_of_motion(tr, j, pose0)
+        if not (np.isfinite(t0) and np.all(np.isfinite(tw))):  # fall back on the thesis's maxima
+            t0, tw = float(est.t_impact[i]), np.asarray(est.twist0[i], float)
         q0[i, :3] = pose0
         if mode == "slide":
-            tw = np.asarray(est.twist0[i], float)
             if not np.all(np.isfinite(tw)):
                 raise ValueError(f"trial {tr.id!r}: could not estimate the initial twist from the first samples")
             q0[i, 3:6], q0[i, 6] = tw, t0
@@ -551,6 +699,29 @@ def _prepare(trials, body, params, mode, initial, known, use_markers, length, no
         start[k] = float(v)
     p0 = np.array([start[k] for k in params], float)
     return _Data(t, obs, mask, s_obs, s_mask, contact, normal), q0, p0, noise
+
+
+def _start_of_motion(trial, j, pose0, m=8):
+    """Starting guesses of the impact time and the initial twist: quadratics fitted to
+    the first ``m`` moving samples (after the last rest sample ``j``), extrapolated back
+    to where the distance from the rest pose vanishes (between samples ``j - 1`` and
+    ``j + 1``)."""
+    k = np.arange(j + 1, min(j + 1 + m, trial.num_samples))
+    if k.size < 4:
+        return math.nan, np.full(3, np.nan)
+    t_ref = trial.t[j + 1]
+    tt = trial.t[k] - t_ref
+    dp = trial.pose[k] - pose0
+    u = dp[-1, :2] / max(np.hypot(*dp[-1, :2]), 1e-300)
+    d = dp[:, :2] @ u
+    cd = np.polyfit(tt, d, 2)
+    roots = np.roots(cd)
+    lo, hi = trial.t[max(j - 1, 0)] - t_ref, 0.0
+    roots = [float(x.real) for x in roots if abs(x.imag) < 1e-12 and lo <= x.real <= hi]
+    tau0 = max(roots) if roots else 0.5 * (trial.t[j] - t_ref)
+    cx, cy, ct = (np.polyfit(tt, dp[:, c], 2) for c in range(3))
+    tw = np.array([np.polyval(np.polyder(c), tau0) for c in (cx, cy, ct)])
+    return float(t_ref + tau0), tw
 
 
 def _estimate_noise(trials):

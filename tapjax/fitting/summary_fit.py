@@ -14,8 +14,10 @@ and calculated quantities:
   differences are those of the initial speed and of the initial spin.
 
 :func:`fit_summary` implements both (and their single components, vector variants and
-stacked combinations), for one or two of ``mu`` and ``torque_scale``, with one jitted
-function of the parameters reused by every objective evaluation.
+stacked combinations), for one or two of ``mu`` and ``torque_scale``.  Every objective
+evaluation calls the library's jitted slide, inverse-solve and table programs with the
+surface leaves as traced arguments (strongly typed), so a new parameter value never
+recompiles, and one table per value serves the forward and the inverse slides of a disk.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import dataclasses
 import math
 from typing import Any
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -264,6 +267,22 @@ def _positive(name, value):
     return v
 
 
+def _slack(lo, hi):
+    """How close to an end of ``[lo, hi]`` a point counts as on it: 1e-6 of the
+    interval plus 2e-7 relative (above bounded Brent's sqrt(eps) resolution)."""
+    return 1e-6 * (hi - lo) + 2e-7 * max(abs(lo), abs(hi))
+
+
+def _strong(tree):
+    """Floating leaves as strongly typed arrays (a body made from Python floats and one
+    made from arrays then share the compiled programs)."""
+    def fix(x):
+        a = jnp.asarray(x)
+        return jnp.asarray(a, dtype=a.dtype) if jnp.issubdtype(a.dtype, jnp.floating) else x
+
+    return jax.tree_util.tree_map(fix, tree)
+
+
 def _methods(body, method):
     """``(use_table, solve_method)``."""
     if method not in FIT_METHODS:
@@ -339,7 +358,8 @@ def fit_summary(body, twists0, displacements, *, params=("torque_scale",), surfa
     grid : number of points of the coarse scan of the bounds that brackets the optimum
         (per parameter; geometric when ``high / low >= 10``), at least 3.
     xtol : relative tolerance on the parameters.
-    max_evals : bound on the optimiser's objective evaluations (the scan not included).
+    max_evals : bound on the optimiser's objective evaluations (not counting the scan,
+        nor, for two parameters, the finite-difference Jacobian's).
     rtol, solve_tol, solve_max_iter : settings of every slide and inverse solve.
     throw : raise ``RuntimeError`` (with the message) when the fit is not converged.
 
@@ -350,13 +370,15 @@ def fit_summary(body, twists0, displacements, *, params=("torque_scale",), surfa
     (``scipy.optimize.minimize_scalar(method="bounded")``); two: a coarse grid then
     bounded trust-region least squares (``scipy.optimize.least_squares(method="trf")``,
     central-difference Jacobian).  Both search only inside ``bounds``: an optimum at a
-    bound is reported as ``not_converged`` (with the bound value), never as a converged
-    fit; the best point found is returned in every case.
+    bound (within 1e-6 of the interval) is reported as ``not_converged`` with the bound
+    value, never as a converged fit; the best point found is returned in every case.
+    The scan makes the 1-D fit global at its resolution; the 2-D fit is local from the
+    best grid point.
 
     Raises ``ValueError`` naming the argument for bad shapes, non-finite values, unknown
     parameters or metrics, bad bounds, groups or lengths; ``TypeError`` for a body or
-    surface of the wrong type.  One compiled program serves all evaluations (and later
-    calls with the same body type, metric and data shapes).
+    surface of the wrong type.  The compiled programs serve all evaluations and later
+    calls with the same body type and number of trials.
     """
     from scipy import optimize
 
@@ -390,6 +412,7 @@ def fit_summary(body, twists0, displacements, *, params=("torque_scale",), surfa
         raise ValueError(f"max_evals must be an integer >= 1, got {max_evals!r}")
     rtol, solve_tol = _positive("rtol", rtol), _positive("solve_tol", solve_tol)
     use_table, solve_method = _methods(body, method)
+    body = _strong(body)
     comps = tuple(c for _, c in kind_comps)
     kinds = {k for k, _ in kind_comps}
 
@@ -434,18 +457,23 @@ def fit_summary(body, twists0, displacements, *, params=("torque_scale",), surfa
         else:
             i = int(np.nanargmin(np.where(np.isfinite(costs), costs, np.nan)))
             a, b = pts[max(i - 1, 0)], pts[min(i + 1, grid - 1)]
-            n_scan = counter[0]
             res = optimize.minimize_scalar(lambda x: cost_of([x]), bounds=(a, b), method="bounded",
                                            options=dict(xatol=float(xtol) * max(abs(a), abs(b)),
                                                         maxiter=int(max_evals)))
             cand = [(float(res.fun), float(res.x))] + [(float(c), float(x)) for c, x in zip(costs, pts)]
-            fbest, xb = min(cand)
-            x_best = np.array([xb])
+            x_best = np.array([min(cand)[1]])
             message = f"bounded Brent in [{a:.6g}, {b:.6g}] after a {grid}-point scan: {res.message}"
-            if res.status == 1 or counter[0] - n_scan >= max_evals:
+            if res.status == 1:
                 opt_status = RESULTS.max_steps
+            elif res.status == 2:
+                opt_status = RESULTS.nonfinite
             elif not res.success:
                 opt_status = RESULTS.not_converged
+            else:  # stopped on an inner edge of its bracket: the scan missed the basin
+                edges = [e for e, outer in ((a, lo), (b, hi)) if e != outer]
+                if any(abs(x_best[0] - e) <= _slack(lo, hi) for e in edges):
+                    opt_status = RESULTS.not_converged
+                    message += "; the minimum lies on an edge of the bracket (objective not unimodal there)"
     else:
         axes = [axis(lo, hi) for lo, hi in box]
         mesh = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 2)
@@ -456,20 +484,21 @@ def fit_summary(body, twists0, displacements, *, params=("torque_scale",), surfa
         else:
             x0 = mesh[int(np.nanargmin(np.where(np.isfinite(costs), costs, np.nan)))]
             lo_v, hi_v = np.array([b[0] for b in box]), np.array([b[1] for b in box])
-            n_scan = counter[0]
             res = optimize.least_squares(group_vec, x0, bounds=(lo_v, hi_v), method="trf", jac="3-point",
                                          x_scale=np.maximum(np.abs(x0), 1e-3), xtol=float(xtol), ftol=float(xtol),
                                          gtol=float(xtol), max_nfev=int(max_evals))
             x_best = np.clip(res.x, lo_v, hi_v)
             message = f"trust-region least squares from the best of a {grid}x{grid} grid: {res.message}"
-            if res.status == 0 or counter[0] - n_scan >= max_evals:
+            if res.status == 0:
                 opt_status = RESULTS.max_steps
-            elif res.status < 0:
+            elif res.status < 0 or not np.all(np.isfinite(res.fun)):
                 opt_status = RESULTS.not_converged
+            for j in np.flatnonzero(res.active_mask):  # snap active bounds (reported below)
+                x_best[j] = lo_v[j] if res.active_mask[j] < 0 else hi_v[j]
     # the optimum at a bound of the search box is not a converged fit
     at_bound = []
     for name, x, (lo, hi) in zip(params, x_best, box):
-        slack = 1e3 * float(xtol) * (hi - lo) + 1e-12 * hi
+        slack = _slack(lo, hi)
         if x - lo <= slack or hi - x <= slack:
             at_bound.append(f"{name} = {x:.6g} at the {'lower' if x - lo <= slack else 'upper'} bound")
     if at_bound and opt_status == RESULTS.converged:

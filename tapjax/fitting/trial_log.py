@@ -44,7 +44,9 @@ Sidecar
   (:data:`BODY_SHAPES`): ``disk(radius, mass)``, ``ring(radius, mass)``,
   ``annulus(inner_radius, outer_radius, mass)``, ``rectangle(width, height, mass)``,
   ``polygon(vertices, mass)``, ``points(points, masses)``, ``ellipse(a, b, mass[,
-  panels])``.  Lengths in metres, masses in kilograms.
+  panels])``, ``radial_support(radius, mass, weights[, inertia])`` (a disk whose normal
+  load is spread over radial bins and its rim, :class:`tapjax.RadialSupport`).  Lengths
+  in metres, masses in kilograms.
 * ``markers``: body-frame marker positions [m] (required with marker columns, one per
   marker pair, in column order; allowed, and kept, with pose columns).
 * ``striker`` (optional): ``kind`` ``"sphere"`` (``mass``, ``radius``), ``"rod"``
@@ -74,7 +76,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._geometry.axisymmetric import Annulus, Disk, Ring, annulus, disk, ring
+from .._geometry.axisymmetric import Annulus, Disk, RadialSupport, Ring, annulus, disk, radial_support, ring
 from .._geometry.ellipse import Ellipse, ellipse
 from .._geometry.points import Points, points
 from .._geometry.polygon import Polygon, polygon, rectangle
@@ -115,6 +117,8 @@ _SHAPE_TABLE = {
     "polygon": (polygon, {"vertices": _PAIRS, "mass": _NUMBER}, {}),
     "points": (points, {"points": _PAIRS, "masses": _NUMBERS}, {}),
     "ellipse": (ellipse, {"a": _NUMBER, "b": _NUMBER, "mass": _NUMBER}, {"panels": _INTEGER}),
+    "radial_support": (radial_support, {"radius": _NUMBER, "mass": _NUMBER, "weights": _NUMBERS},
+                       {"inertia": _NUMBER}),
 }
 #: The shapes a sidecar's ``body`` may name.
 BODY_SHAPES = tuple(_SHAPE_TABLE)
@@ -123,7 +127,7 @@ BODY_SHAPES = tuple(_SHAPE_TABLE)
 # these classes carry the names of their shape's constructor arguments (a rectangle is
 # stored as a Polygon and is written as a polygon).
 _SHAPE_OF_CLASS = {Disk: "disk", Ring: "ring", Annulus: "annulus", Polygon: "polygon", Points: "points",
-                   Ellipse: "ellipse"}
+                   Ellipse: "ellipse", RadialSupport: "radial_support"}
 
 #: striker kind -> (required keys, optional informational keys)
 _STRIKER_TABLE = {"sphere": (("mass", "radius"), ()), "rod": (("mass",), ("radius",)), "fixed": ((), ())}
