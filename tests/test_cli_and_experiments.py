@@ -52,6 +52,8 @@ def test_bad_flags_exit_with_usage():
     assert p.returncode == 2 and "usage" in p.stderr and "Traceback" not in p.stderr
 
 
+# every experiment once (~80 s, mostly compilation): slow marker, run by .ci/run
+@pytest.mark.slow
 def test_reproduce_quick_writes_index_and_matches_thesis(reproduce_quick):
     rc, tmp_path = reproduce_quick
     assert rc == 0

@@ -49,6 +49,8 @@ def test_fit_impacts_on_a_user_log(tmp_path, capsys):
     assert rc == 2 and "not found" in capsys.readouterr().err
 
 
+# every experiment once (~80 s, mostly compilation): slow marker, run by .ci/run
+@pytest.mark.slow
 def test_impact_experiments_quick(reproduce_quick):
     rc, tmp_path = reproduce_quick
     assert rc == 0

@@ -129,6 +129,27 @@ def test_predictions_reproduce_the_logged_samples(far_fit, disk_trials):
         assert np.all(twist[t < far_fit.t_impact[list(far_fit.ids).index(tr.id)]] == 0.0)
 
 
+def test_fit_jacobians_match_central_differences(far_fit):
+    """The jacfwd Jacobians the fit runs on (through the adaptive slides) against float64
+    central differences of its own residuals (same compiled program, no new compile).
+    The slides are integrated to rtol 1e-8, whose step-size changes make the residuals
+    piecewise smooth at ~1e-10 m: the steps are chosen well above that noise."""
+    f = far_fit
+    p, q = np.array([f.values[k] for k in f.params]), f.local
+    r, st, _, A, B = f.evaluate(p, q)
+    assert np.all(st == tj.RESULTS.converged)
+    for j in range(len(p)):  # mu, torque scale
+        dp = np.zeros_like(p)
+        dp[j] = 1e-4 * p[j]
+        fd = (f.evaluate(p + dp, q)[0] - f.evaluate(p - dp, q)[0]) / (2 * dp[j])
+        assert np.abs(fd - A[:, :, j]).max() <= 2e-3 * np.abs(A[:, :, j]).max(), f.params[j]
+    for j, h in [(3, 1e-4), (5, 1e-3), (6, 1e-7)]:  # vx0 [m/s], omega0 [rad/s], the impact time [s]
+        dq = np.zeros_like(q)
+        dq[:, j] = h
+        fd = (f.evaluate(p, q + dq)[0] - f.evaluate(p, q - dq)[0]) / (2 * h)
+        assert np.abs(fd - B[:, :, j]).max() <= 2e-3 * np.abs(B[:, :, j]).max(), f.local_names[j]
+
+
 def test_pure_translations_fix_mu_but_not_the_torque_scale(disk_trials):
     """The identifiability report says so (same compiled program: 2 trials pad to 8)."""
     f = tj.fit_slides(disk_trials.trials.select(["2", "4"]), ("mu", "torque_scale"))

@@ -32,9 +32,14 @@ class Identifiability:
     weakest: dict
     determined: dict
     warnings: tuple
+    rel_tol: float = 0.1
+    corr_tol: float = 0.98
 
     def __str__(self):
-        lines = [f"Fisher information: rank {self.rank} of {len(self.determined)}, condition {self.condition:.3g}"]
+        n_det = sum(bool(v) for v in self.determined.values())
+        lines = [f"Fisher information: numerical rank {self.rank} of {len(self.determined)}, condition "
+                 f"{self.condition:.3g} (correlation form); {n_det} of {len(self.determined)} parameters determined "
+                 f"(relative standard error < {self.rel_tol:g}, |correlation| < {self.corr_tol:g})"]
         lines += [f"  {k}: {'determined' if v else 'NOT determined'}" for k, v in self.determined.items()]
         lines += [f"  warning: {w}" for w in self.warnings]
         return "\n".join(lines)
@@ -85,6 +90,10 @@ class SlideFit:
     local: np.ndarray = None
     local_names: tuple = ()
     predict: object = dataclasses.field(default=None, repr=False, compare=False)
+    #: ``evaluate(p, q) -> (residuals (N, R), status (N,), twist0 (N, 3), A (N, R, P),
+    #: B (N, R, Q))`` at shared values ``p`` and per-trial unknowns ``q`` (``local``):
+    #: the compiled residuals and their ``jacfwd`` Jacobians the fit used (for checks)
+    evaluate: object = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def converged(self) -> bool:
@@ -170,7 +179,7 @@ def identifiability_report(params, values, fisher, cov, local, mode, rel_tol=0.1
     if rank < P:
         warn.append(f"Fisher information has rank {rank} < {P}: weakest combination "
                     + ", ".join(f"{c:+.2f} {k}" for k, c in weakest.items()))
-    return Identifiability(rank, cond, weakest, determined, tuple(dict.fromkeys(warn)))
+    return Identifiability(rank, cond, weakest, determined, tuple(dict.fromkeys(warn)), rel_tol, corr_tol)
 
 
 

@@ -586,7 +586,7 @@ def fit_slides(trials: TrialSet, params=("mu", "torque_scale"), *, body=None, mo
 
     fit = _result(trials, params, p, q, cov_p, cov_q, fisher, r, st, tw, data, sigma2, cost, status, message, it,
                   t_start, method, mode, known, length)
-    return dataclasses.replace(fit, predict=predict)
+    return dataclasses.replace(fit, predict=predict, evaluate=evaluate)
 
 
 def _progress(progress, total):
