@@ -105,7 +105,7 @@ def test_human_output_and_exit_3_when_not_converged(run, capsys):
                    "--initial", "mu=0.2", "torque_scale=2"])
     out = capsys.readouterr().out
     assert rc == 3
-    assert "status max_steps" in out and "Fisher information: rank" in out
+    assert "status max_steps" in out and "Fisher information: numerical rank" in out
     assert "|v0| [m/s]" in out and "omega0 [rad/s]" in out and "t_impact [s]" in out and "RMS [mm]" in out
     rows = [line.split() for line in out.splitlines() if line.split()[:1] in (["0"], ["1"], ["2"], ["3"])]
     assert [r[0] for r in rows] == ["0", "1", "2", "3"] and all(len(r) == 6 for r in rows)

@@ -208,3 +208,39 @@ def test_bad_input_is_named(disk_trials):
                                 markers=None)
     with pytest.raises(ValueError, match="trial '0'.*no motion"):
         tj.fit_slides(dataclasses.replace(ts, trials=(still,), marker_geometry=None), ("mu",))
+
+
+# ------------------------------------------------------------------ slow: other bodies
+
+
+@pytest.mark.slow
+def test_square_fit_recovers_the_truth_from_random_poses():
+    body, surface = tj.rectangle(0.0762, 0.0762, 0.2), tj.Surface(0.21, torque_scale=2.17)
+    rng = np.random.default_rng(5)
+    n = 6
+    a, v = rng.uniform(-np.pi, np.pi, n), rng.uniform(0.2, 0.35, n)
+    tw = np.stack([v * np.cos(a), v * np.sin(a), [0.0, 0.0, 6.0, -8.0, 4.0, -5.0]], -1)
+    poses = np.stack([rng.uniform(-0.1, 0.1, n), rng.uniform(-0.1, 0.1, n), rng.uniform(-np.pi, np.pi, n)], -1)
+    ts = tj.simulate_trials(body, surface, tw, poses0=poses, markers=DISK_TRIALS["markers"], noise=1e-4, seed=5)
+    f = tj.fit_slides(ts, ("mu", "torque_scale"), initial={"mu": 0.42, "torque_scale": 1.0})
+    assert f.converged, f.message
+    for k, want in (("mu", 0.21), ("torque_scale", 2.17)):
+        assert abs(f.values[k] - want) < 4 * f.stderr[k], (k, f.values[k], f.stderr[k])
+
+
+@pytest.mark.slow
+def test_support_fit_says_the_rim_carries_the_load():
+    """Data from a puck resting mostly on its rim: the radial-support fit recovers the rim
+    fraction, and compare_fits prefers it to a torque scale on a uniform disk."""
+    R = 0.048
+    truth = tj.radial_support(R, 0.1, [0.3, 0.7])
+    ts = tj.simulate_trials(truth, tj.Surface(0.2), DISK_TRIALS["twists"], markers=DISK_TRIALS["markers"],
+                            noise=1e-4, seed=6)
+    disk = tj.disk(R, 0.1)
+    rim = tj.fit_slides(ts, ("mu", "rim_fraction"), body=disk)
+    ts_fit = tj.fit_slides(ts, ("mu", "torque_scale"), body=disk)
+    assert rim.converged and ts_fit.converged
+    assert abs(rim.values["rim_fraction"] - 0.7) < 4 * rim.stderr["rim_fraction"]
+    assert abs(rim.values["mu"] - 0.2) < 4 * rim.stderr["mu"]
+    ranking = tj.compare_fits(ts_fit, rim, labels=["torque scale", "rim fraction"])
+    assert ranking[0]["label"] == "rim fraction" and ranking[1]["delta_aic"] > 10
