@@ -9,14 +9,13 @@ Compilation dominates: every slide-mode fit here uses the session's six-trial di
 import dataclasses
 import math
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 import tapjax as tj
 from reference import wrench_annulus, wrench_ring
+from test_sliding import _reference
 
 from conftest import DISK_TRIALS
 
@@ -24,33 +23,12 @@ from conftest import DISK_TRIALS
 # ------------------------------------------------------------------ the model
 
 
-def _dense_reference(body, surface, twist, theta0=0.0):
-    """solve_ivp (DOP853, rtol 1e-12) in time, dense output; friction from
-    tapjax.friction_wrench (itself checked against quadrature in test_friction)."""
-    wf = jax.jit(lambda tw, th: tj.friction_wrench(body, surface, tw, th))
-    M, I = float(body.mass), float(body.inertia)
-    k = math.sqrt(I / M)
-    r0 = math.sqrt(twist[0] ** 2 + twist[1] ** 2 + k * k * twist[2] ** 2)
-
-    def f(t, y):
-        w = np.asarray(wf(jnp.asarray(y[:3]), y[5]))
-        return [w[0] / M, w[1] / M, w[2] / I, y[0], y[1], y[2]]
-
-    def ev(t, y):
-        return math.sqrt(y[0] ** 2 + y[1] ** 2 + k * k * y[2] ** 2) - 1e-9 * r0
-
-    ev.terminal = True
-    sol = solve_ivp(f, [0, 1e3], [*twist, 0, 0, theta0], method="DOP853", rtol=1e-12, atol=1e-14 * r0, events=ev,
-                    dense_output=True)
-    return sol
-
-
 def test_trajectory_at_arbitrary_times_matches_a_time_domain_reference():
     """slide_trajectory(times=...) -- the model the fits evaluate at logged sample times,
     including times before the tap and after rest -- against solve_ivp's dense output."""
     body, surface = tj.disk(0.048, 0.1), tj.Surface(0.17, torque_scale=3.0)
     twist = np.array([0.3, 0.1, 9.0])
-    sol = _dense_reference(body, surface, twist, 0.4)
+    sol = _reference(body, surface, twist, 0.4, rtol=1e-12, stop=1e-9, dense=True)
     t_end = float(sol.t[-1])
     rng = np.random.default_rng(0)
     times = np.sort(np.r_[-0.01, 0.0, rng.uniform(0.0, t_end, 40), t_end + 0.05])

@@ -12,10 +12,11 @@ S = tj.Surface(0.25)
 DISK = tj.disk(0.05, 0.1)
 
 
-def _reference(body, surface, twist, theta0=0.0):
+def _reference(body, surface, twist, theta0=0.0, *, rtol=1e-13, stop=1e-10, dense=False):
     """solve_ivp (DOP853, rtol 1e-13) in time with a terminal event at 1e-10 of the
     initial speed; friction from tapjax.friction_wrench (itself checked against
-    quadrature in test_friction)."""
+    quadrature in test_friction).  ``dense=True`` returns the solution object (dense
+    output) instead of the displacement and duration."""
     wf = jax.jit(lambda tw, th: tj.friction_wrench(body, surface, tw, th))
     M, I = float(body.mass), float(body.inertia)
     k = np.sqrt(I / M)
@@ -26,10 +27,13 @@ def _reference(body, surface, twist, theta0=0.0):
         return [w[0] / M, w[1] / M, w[2] / I, y[0], y[1], y[2]]
 
     def ev(t, y):
-        return np.sqrt(y[0] ** 2 + y[1] ** 2 + k * k * y[2] ** 2) - 1e-10 * r0
+        return np.sqrt(y[0] ** 2 + y[1] ** 2 + k * k * y[2] ** 2) - stop * r0
 
     ev.terminal = True
-    sol = solve_ivp(f, [0, 1e3], [*twist, 0, 0, theta0], method="DOP853", rtol=1e-13, atol=1e-15 * r0, events=ev)
+    sol = solve_ivp(f, [0, 1e3], [*twist, 0, 0, theta0], method="DOP853", rtol=rtol, atol=1e-2 * rtol * r0,
+                    events=ev, dense_output=dense)
+    if dense:
+        return sol
     y = sol.y_events[0][0]
     return np.array([y[3], y[4], y[5] - theta0]), sol.t_events[0][0]
 
