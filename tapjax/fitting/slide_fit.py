@@ -137,7 +137,6 @@ def _onset(trial, noise):
     return max(int(moving[0]) - 1, 0)
 
 
-_TRACE = False
 _MAX_NODES = 1025  # the largest node buffer the fit grows to (a step needing more is rejected)
 _CHUNK_STEP = 8  # trials per compiled evaluation: rounded up to a multiple of this (padding discarded)
 _K_STEP = 64  # sample axis padded to a multiple of this
@@ -443,9 +442,6 @@ def fit_slides(trials: TrialSet, params=("mu", "torque_scale"), *, body=None, mo
     chunks = [slice(i, min(i + _CHUNK, N)) for i in range(0, N, _CHUNK)]
     data_c = [_pad_chunk(data_j, c, _CHUNK) for c in chunks]
 
-    if _TRACE:
-        print(f"prepared: {time.perf_counter() - t_start:.1f} s")
-
     def evaluate(p, q, grow=False):
         # fixed-size chunks of trials: one compiled program serves every number of trials
         while True:
@@ -456,8 +452,6 @@ def fit_slides(trials: TrialSet, params=("mu", "torque_scale"), *, body=None, mo
                 o = ev(jnp.asarray(p), jnp.asarray(qc), d, body, known_j, mk, length, st_j, opts)
                 outs.append([np.asarray(x)[: c.stop - c.start] for x in o])
             out = tuple(np.concatenate(parts) for parts in zip(*outs))
-            if _TRACE:
-                print(f"evaluate: nodes {n}, {time.perf_counter() - t_start:.1f} s")
             if grow and np.any(out[1] == RESULTS.max_steps) and n < _MAX_NODES:
                 buf["nodes"] = 2 * n - 1
                 continue
@@ -518,7 +512,6 @@ def fit_slides(trials: TrialSet, params=("mu", "torque_scale"), *, body=None, mo
         step = max(np.max(np.abs(dp) / p_scale, initial=0.0), np.max(np.abs(dq) / q_scale, initial=0.0))
         decrease = (cost - cost_n) / max(cost, 1e-300)
         cost_prev = cost
-        if _TRACE: print(f"it {it} cost {cost_n:.6e} dec {decrease:.2e} step {step:.2e} lam {lam:.1e} p {p_new}", np.unravel_index(np.argmax(np.abs(dq) / q_scale), dq.shape), dq.flat[np.argmax(np.abs(dq) / q_scale)])
         p, q, r, st, tw, A, B, cost = p_new, q_new, r_n, st_n, tw_n, A_n, B_n, cost_n
         rho = (cost_prev - cost) / max(pred, 1e-300)  # actual over predicted decrease
         lam = max(lam * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-12)
