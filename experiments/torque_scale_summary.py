@@ -67,7 +67,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -88,15 +87,9 @@ THESIS_VALUES = {"square_displacement": 2.14, "square_velocity": 2.20, "square_c
 
 def default_data_path() -> Path:
     """``$TAPJAX_HUANG1997_DATA`` or ``shared/data/huang1997`` beside the checkout."""
-    env = os.environ.get("TAPJAX_HUANG1997_DATA")
-    if env:
-        return Path(env)
-    here = Path(__file__).resolve().parents[1]
-    for base in (here, Path.cwd()):
-        cand = base.parent / "shared" / "data" / "huang1997"
-        if cand.is_dir():
-            return cand
-    return here.parent / "shared" / "data" / "huang1997"
+    import tapjax
+
+    return tapjax.fitting.shared_data_path("huang1997", "TAPJAX_HUANG1997_DATA")
 
 
 def read_table(path: Path, stem: str) -> dict:

@@ -85,6 +85,12 @@ def _pages(ids, per_page):
     return [ids[i:i + per_page] for i in range(0, len(ids), per_page)] or [[]]
 
 
+def _page_grid(n, max_cols):
+    """``(rows, columns)`` of a page of ``n`` panels, at most ``max_cols`` wide."""
+    ncol = min(n, max_cols) or 1
+    return -(-n // ncol) or 1, ncol
+
+
 def _page_name(out, stem, k, n):
     return out / (f"{stem}.png" if n == 1 else f"{stem}_{k + 1}.png")
 
@@ -109,8 +115,7 @@ def velocity_figures(fit, trials, curves, out, per_page=12):
     pages = _pages(list(fit.ids), per_page)
     files = []
     for k, ids in enumerate(pages):
-        ncol = min(len(ids), 3) or 1
-        nrow = -(-len(ids) // ncol) or 1
+        nrow, ncol = _page_grid(len(ids), 3)
         fig = _new_figure(max(4.2 * ncol, 6.0), 4.4 * nrow + 0.3)
         axes = fig.subplots(2 * nrow, ncol, squeeze=False, sharex=False)
         for j in range(nrow * ncol):
@@ -154,8 +159,7 @@ def residual_figures(fit, trials, curves, out, per_page=12):
     pages = _pages(list(fit.ids), per_page)
     files = []
     for k, ids in enumerate(pages):
-        ncol = min(len(ids), 4) or 1
-        nrow = -(-len(ids) // ncol) or 1
+        nrow, ncol = _page_grid(len(ids), 4)
         fig = _new_figure(max(3.8 * ncol, 6.0), 2.8 * nrow + 0.3)
         axes = fig.subplots(nrow, ncol, squeeze=False)
         for j in range(nrow * ncol):

@@ -10,6 +10,7 @@ from .impact_data import (
     ImpactData as ImpactData,
     impact_data_from_arrays as impact_data_from_arrays,
     load_impact_dataset as load_impact_dataset,
+    shared_data_path as shared_data_path,
 )
 from .impact_fit import (
     RESTITUTION_MODELS as RESTITUTION_MODELS,

@@ -21,7 +21,7 @@ import numpy as np
 
 from .._core.pytree import pytree_dataclass
 
-__all__ = ["ImpactData", "load_impact_dataset", "impact_data_from_arrays", "default_mit_path", "MIT_ELLIPSE",
+__all__ = ["ImpactData", "load_impact_dataset", "impact_data_from_arrays", "default_mit_path", "shared_data_path", "MIT_ELLIPSE",
            "PUBLISHED_MODELS"]
 
 #: The MIT dataset's object (its README): mass [kg], radius of gyration [m].
@@ -96,17 +96,24 @@ def impact_data_from_arrays(n, d, qdot_pre, p_true, *, mass, radius_of_gyration=
     return ImpactData(B1[keep], B2[keep], B3[keep], C0[keep], S0[keep], p[keep], pub, excluded)
 
 
-def default_mit_path():
-    """``$TAPJAX_MIT_IMPACT_DATA`` or ``../shared/data/mit-planar-impact`` near the checkout."""
-    env = os.environ.get("TAPJAX_MIT_IMPACT_DATA")
-    if env:
-        return Path(env)
+def shared_data_path(name: str, env: str) -> Path:
+    """Where a dataset of the project's shared data lies (read in place, never copied):
+    ``$env`` when set, else ``shared/data/<name>`` beside the checkout (or beside the
+    working directory); the first candidate when none exists (callers skip cleanly)."""
+    value = os.environ.get(env)
+    if value:
+        return Path(value)
     here = Path(__file__).resolve().parents[2]
     for base in (here, Path.cwd()):
-        cand = base.parent / "shared" / "data" / "mit-planar-impact"
+        cand = base.parent / "shared" / "data" / name
         if cand.is_dir():
             return cand
-    return here.parent / "shared" / "data" / "mit-planar-impact"
+    return here.parent / "shared" / "data" / name
+
+
+def default_mit_path():
+    """``$TAPJAX_MIT_IMPACT_DATA`` or ``../shared/data/mit-planar-impact`` near the checkout."""
+    return shared_data_path("mit-planar-impact", "TAPJAX_MIT_IMPACT_DATA")
 
 
 def load_impact_dataset(path=None, *, mass=MIT_ELLIPSE["mass"],
