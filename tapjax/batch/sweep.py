@@ -6,6 +6,13 @@ chunks, results written as resumable shards (``.npz``, or ``.parquet`` with pand
 and an optional ``executor`` -- anything with ``submit(fn, *args) -> Future``: a
 ``concurrent.futures.ProcessPoolExecutor`` locally, a ``dask.distributed.Client``, or
 a Ray adapter -- so the same sweep runs on an existing distributed engine.
+
+Nothing here imports an engine.  A ``dask.distributed.Client`` is recognised by duck
+typing (its class comes from the ``distributed`` package) only to submit with
+``pure=False`` and a unique key per chunk: dask's default ``pure=True`` names a task by
+a hash of its arguments and hands back a result it still holds for that name instead of
+running the task again, so a shard deleted between two sweeps (a resumed sweep) would
+not be rewritten.
 """
 
 from __future__ import annotations
@@ -55,6 +62,26 @@ def _run_chunk_remote(blob, x64):
     if jax.config.jax_enable_x64 != x64:
         jax.config.update("jax_enable_x64", x64)
     return _run_chunk(*pickle.loads(blob))
+
+
+def _is_dask_client(executor) -> bool:
+    """A ``dask.distributed.Client`` (or a subclass), recognised without importing dask."""
+    return any((getattr(c, "__module__", "") or "").split(".")[0] == "distributed" for c in type(executor).__mro__)
+
+
+def _submit_options(executor):
+    """Per-chunk keyword arguments for ``executor.submit`` (none for plain executors)."""
+    if not _is_dask_client(executor):
+        return lambda i: {}
+    token = os.urandom(6).hex()  # unique per sweep call: a rerun never reuses a held result
+    return lambda i: {"pure": False, "key": f"tapjax-sweep-{token}-chunk_{i:05d}"}
+
+
+def _note_failure(exc, i, lo, hi, where, out):
+    """Say which chunk failed (the worker's exception keeps its type and traceback)."""
+    kept = (f"; the shards already written in {out} are kept: rerun the same sweep to resume"
+            if out is not None else "")
+    exc.add_note(f"tapjax.sweep: chunk {i} (elements {lo}:{hi}) failed {where}{kept}")
 
 
 def _write_shard(path, data, fmt):
@@ -151,7 +178,11 @@ def sweep(fn, inputs, *, chunk_size: int = 4096, out_dir=None, executor=None, pr
         futures with ``result()``); chunks run there.  Worker processes use the caller's
         ``jax_enable_x64`` setting.  For a process pool use a ``spawn`` context
         (``ProcessPoolExecutor(mp_context=multiprocessing.get_context("spawn"))``):
-        forking a process that has started JAX is unsafe.
+        forking a process that has started JAX is unsafe.  A ``dask.distributed.Client``
+        works as it is (``Client("tcp://scheduler:8786")`` or ``Client(LocalCluster())``;
+        the workers need tapjax installed and, with ``out_dir``, a path they can all
+        write).  A chunk that fails re-raises its worker's exception here, with a note
+        naming the chunk; the chunks not yet run are cancelled.
     progress : progress bar over chunks (tqdm when installed).
     format : ``"npz"`` or ``"parquet"`` (needs pandas and pyarrow).
 
@@ -195,19 +226,40 @@ def sweep(fn, inputs, *, chunk_size: int = 4096, out_dir=None, executor=None, pr
     try:
         if executor is None:
             for i, chunk, nv, path in jobs:
-                results[i] = _run_chunk(fn, chunk, nv, path, format)
+                try:
+                    results[i] = _run_chunk(fn, chunk, nv, path, format)
+                except Exception as exc:
+                    _note_failure(exc, i, i * chunk_size, i * chunk_size + nv, "in process", out)
+                    raise
                 if bar is not None:
                     bar.update(1)
         else:
             import pickle
 
-            futures = {executor.submit(_run_chunk_remote,
-                                       pickle.dumps((fn, chunk, nv, None if path is None else str(path), format)), x64): i
-                       for i, chunk, nv, path in jobs}
-            for fut, i in futures.items():
-                results[i] = fut.result()
-                if bar is not None:
-                    bar.update(1)
+            try:
+                pickle.dumps(fn)
+            except Exception as exc:
+                raise TypeError(f"sweep with an executor needs a picklable fn (a module-level function or a "
+                                f"task such as SlideTask), got {fn!r}: {exc}") from exc
+            options = _submit_options(executor)
+            futures = []
+            try:
+                for i, chunk, nv, path in jobs:
+                    blob = pickle.dumps((fn, chunk, nv, None if path is None else str(path), format))
+                    futures.append((executor.submit(_run_chunk_remote, blob, x64, **options(i)), i, nv))
+                for fut, i, nv in futures:
+                    try:
+                        results[i] = fut.result()
+                    except Exception as exc:
+                        _note_failure(exc, i, i * chunk_size, i * chunk_size + nv, f"on the executor {executor!r}",
+                                      out)
+                        raise
+                    if bar is not None:
+                        bar.update(1)
+            except BaseException:
+                for fut, _, _ in futures:  # do not leave the rest of a failed sweep running
+                    fut.cancel()
+                raise
     finally:
         if bar is not None:
             bar.close()
