@@ -9,8 +9,9 @@ Every figure is measured in this run, beside its baseline measured in the same r
       solves/s, convergence, round trip through an independent direct slide; baselines
       the thesis's rectangle bisection (Fig. 2.7) and the ratio method with direct
       integration.
-* P3  nonaxisymmetric forward slides (square, random convex heptagon) at rtol 1e-8,
-      error against rtol 1e-12.
+* P3  nonaxisymmetric forward slides (square, random convex heptagon) at rtol 1e-8 by
+      ``slide_batch`` (lane refilling), error against rtol 1e-12; baselines in the same
+      run: ``jit(vmap(slide))`` and the previous polygon loads (256-point far-field rule).
 * P4  ``jacfwd`` of the displacement with respect to the twist vs the forward slide.
 * INV nonaxisymmetric inverse (method "auto": practical then Newton) on targets made by
       forward slides of random twists of a square, a random polygon and a barbell.
@@ -138,25 +139,62 @@ def nonaxisymmetric_twists(n, seed=0):
     return jnp.asarray(np.stack([v * np.cos(a), v * np.sin(a), w], 1)), jnp.asarray(rng.uniform(-np.pi, np.pi, n))
 
 
+class QuadraturePolygon(tj.Polygon):
+    """Baseline for P3: the polygon loads as they were before the far-field expansion
+    (the exact per-edge closed form within 4 circumradii, a 256-point fan Gauss rule --
+    8 x 8 per triangle -- beyond), for the speed ratio measured in the same run."""
+
+    def prepared(self):
+        return self
+
+    def unit_loads(self, v, omega):
+        from tapjax._geometry.body import quadrature_far_loads, uniform_region_loads
+        from tapjax._geometry.polygon import _closed_form, fan_quadrature
+
+        verts = self.vertices
+        return uniform_region_loads(v, omega, self.extent, self.mass / self.area, lambda c: _closed_form(verts, c),
+                                    quadrature_far_loads(lambda: fan_quadrature(verts, 8)), 4.0)
+
+
+def weighted_err(d, ref, k):
+    """max over slides of |(dx, dy, k dtheta) error| / |(dx, dy, k dtheta)| (k: radius of
+    gyration), and the same for the translation alone."""
+    w = np.array([1.0, 1.0, k])
+    full = np.linalg.norm((d - ref) * w, axis=1) / np.linalg.norm(ref * w, axis=1)
+    pos = np.hypot(*(d[:, :2] - ref[:, :2]).T) / np.maximum(np.hypot(*ref[:, :2].T), 1e-12)
+    return float(full.max()), float(pos.max())
+
+
+P3_LANES = 256
+
+
 def p3(quick, base=None):
-    n = 500 if quick else 2000
+    n = 2000 if quick else 10000
+    n_ref = 100 if quick else 300
     out = {}
     for name, body in [("square", tj.rectangle(0.0762, 0.0762, 0.2051)), ("polygon", random_polygon())]:
         tw, th = nonaxisymmetric_twists(n)
-        task = tj.SlideTask(body, SURF, rtol=P3_RTOL, per_element_theta=True)
-        f = lambda t, h: tj.vmap_sharded(task, (t, h))["displacement"]  # noqa: E731
+        k = float(body.radius_of_gyration)
+        f = lambda t, h: tj.slide_batch(body, SURF, t, h, rtol=P3_RTOL, lanes=P3_LANES)  # noqa: E731
         t = best_time(f, tw, th)
-        ref_task = tj.SlideTask(body, SURF, rtol=1e-12, per_element_theta=True)
-        ref = np.asarray(tj.vmap_sharded(ref_task, (tw[:200], th[:200]))["displacement"])
-        err = rel_err(np.asarray(f(tw[:200], th[:200])), ref)
-        d_task = tj.SlideTask(body, SURF, per_element_theta=True)
-        td = best_time(lambda a, b: tj.vmap_sharded(d_task, (a, b))["displacement"], tw[:500], th[:500], repeat=1)
+        res = f(tw, th)
+        ref = np.asarray(tj.slide(body, SURF, tw[:n_ref], th[:n_ref], rtol=1e-12).displacement)
+        err, err_pos = weighted_err(np.asarray(res.displacement[:n_ref]), ref, k)
+        conv = float(np.mean(np.asarray(res.converged)))
+        vm = jax.jit(jax.vmap(lambda a, b: tj.slide(body, SURF, a, b, rtol=P3_RTOL).displacement))
+        tv = best_time(vm, tw, th, repeat=1)
+        nb = 500 if quick else 1000
+        old = QuadraturePolygon(body.vertices, body.mass)
+        vo = jax.jit(jax.vmap(lambda a, b: tj.slide(old, SURF, a, b, rtol=P3_RTOL).displacement))
+        to = best_time(vo, tw[:nb], th[:nb], repeat=1)
         out[name] = n / t
-        line = (f"P3 {name} forward slides (rtol {P3_RTOL:g}, {jax.local_device_count()} device(s)): {n / t:,.0f} slides/s, "
-                f"max rel. error {err:.1e} (target >= 10,000/s at <= 1e-6); default rtol 1e-10: {500 / td:,.0f}/s")
-        if base:
-            line += f"; vs diffrax disk baseline {n / t / base:,.1f}x"
-        print(line)
+        print(f"P3 {name} forward slides (rtol {P3_RTOL:g}, slide_batch lanes {P3_LANES}, {jax.local_device_count()} "
+              f"device(s)): {n} in {t:.2f} s -> {n / t:,.0f} slides/s, converged {100 * conv:.1f}%; max rel. error "
+              f"{err:.1e} (|(dx, dy, k dtheta)|; translation alone {err_pos:.1e}) against rtol 1e-12 "
+              f"(target >= 10,000/s at <= 1e-6)")
+        print(f"P3 {name} baselines, same run: jit(vmap(slide)) {n / tv:,.0f}/s -> lane refilling {tv / t:.2f}x; "
+              f"previous loads (256-point far-field rule) under jit(vmap) {nb / to:,.0f}/s -> {n / t / (nb / to):.1f}x"
+              + (f"; diffrax disk baseline {base:,.1f}/s" if base else ""))
     return out
 
 

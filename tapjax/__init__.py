@@ -104,7 +104,7 @@ from ._sliding.reduced import (
     displacement_ratio as displacement_ratio,
     eigendirection as eigendirection,
 )
-from ._sliding.slide import SlideResult as SlideResult, slide as slide
+from ._sliding.slide import SlideResult as SlideResult, slide as slide, slide_batch as slide_batch
 from ._sliding.surface import Surface as Surface
 from ._sliding.table import (
     AxisymmetricTable as AxisymmetricTable,

@@ -7,9 +7,10 @@ the "double where" pattern keeps NaNs out of both the values and the gradients.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 
-__all__ = ["safe_norm", "safe_unit", "safe_div", "safe_sqrt", "cross2", "perp", "rotate"]
+__all__ = ["safe_norm", "safe_hypot", "safe_unit", "safe_div", "safe_sqrt", "cross2", "perp", "rotate"]
 
 
 def _scaled(x, axis):
@@ -17,7 +18,10 @@ def _scaled(x, axis):
     of tiny or huge components then neither underflow to subnormals -- which XLA's CPU
     backend flushes to zero -- nor overflow."""
     m = jnp.max(jnp.abs(x), axis=axis, keepdims=True)
-    ms = jnp.where(m > 0, m, 1.0)
+    # a constant for differentiation: the norm and the unit vector are homogeneous, so
+    # the scale's own derivative cancels -- and differentiating it would overflow
+    # (1/m^2) for tiny vectors
+    ms = jax.lax.stop_gradient(jnp.where(m > 0, m, 1.0))
     return x / ms, ms
 
 
@@ -29,6 +33,20 @@ def safe_norm(x, axis=-1):
     sq = jnp.sum(y * y, axis=axis)
     positive = sq > 0
     return jnp.where(positive, jnp.sqrt(jnp.where(positive, sq, 1.0)), 0.0) * jnp.squeeze(ms, axis)
+
+
+def safe_hypot(*xs):
+    """``sqrt(sum x_i^2)`` of scalar components (as :func:`safe_norm`: zero gradient at
+    0, scaled against under- and overflow), written as per-element arithmetic with no
+    reduction over a short axis -- the form XLA fuses best inside ``vmap``."""
+    m = jnp.abs(xs[0])
+    for x in xs[1:]:
+        m = jnp.maximum(m, jnp.abs(x))
+    ms = jax.lax.stop_gradient(jnp.where(m > 0, m, 1.0))  # (see _scaled)
+    inv = 1.0 / ms
+    sq = sum((x * inv) * (x * inv) for x in xs)
+    positive = sq > 0
+    return jnp.where(positive, jnp.sqrt(jnp.where(positive, sq, 1.0)), 0.0) * ms
 
 
 def safe_unit(x, axis=-1):

@@ -32,9 +32,10 @@ from typing import ClassVar
 import jax.numpy as jnp
 
 from .._core.roots import bisect, implicit_root
-from .._core.safe_math import cross2, perp, safe_norm, safe_unit
+from .._core.safe_math import cross2, perp, safe_hypot, safe_unit
 
-__all__ = ["Body", "SmoothBoundary", "check_body", "is_axisymmetric", "weighted_point_loads", "uniform_region_loads"]
+__all__ = ["Body", "SmoothBoundary", "check_body", "is_axisymmetric", "weighted_point_loads", "uniform_region_loads",
+           "quadrature_far_loads"]
 
 _TWO_PI = 2.0 * jnp.pi
 
@@ -65,6 +66,13 @@ class Body:
         """``(points (N, 2), normal loads / g (N,) [kg])`` of a discrete support, about
         which the body can pivot; ``None`` for continuous supports."""
         return None
+
+    def prepared(self):
+        """A body with the same loads and mass properties whose load evaluation reuses
+        constants computed here once (a polygon's far-field coefficients); integrators
+        call it outside their loops.  Differentiable like the body itself.  Default: the
+        body."""
+        return self
 
     # ---------------------------------------------------------------- boundary
 
@@ -128,34 +136,47 @@ def weighted_point_loads(pts, weights, v, omega):
     return force, torque
 
 
-def uniform_region_loads(v, omega, extent, density, polar_integrals, far_rule, far=4.0):
+def uniform_region_loads(v, omega, extent, density, polar_integrals, far_loads, far=4.0):
     """Loads of a uniform planar region (a polygon, an ellipse) from its polar integrals
     about the instantaneous centre ``c = z x v / omega`` while ``|c| <= far * extent``,
-    from a quadrature over the region beyond (and for pure translation).
+    from ``far_loads`` beyond (and for pure translation).
 
     ``polar_integrals(c)`` returns ``(int e (R2^2 - R1^2)/2 dphi, int (R2^3 - R1^3)/3
     dphi)`` about ``c``; then ``int u_hat dA = sgn(omega) z x (first)`` and
-    ``int (r x u_hat)_z dA = sgn(omega) (c . first + second)``.  ``far_rule()`` returns
-    quadrature points and area weights over the region (the integrand is analytic there
-    when the ICR is far).  Both branches are evaluated with harmless inputs in the unused
-    one and selected with ``jnp.where`` (finite values and gradients everywhere).
+    ``int (r x u_hat)_z dA = sgn(omega) (c . first + second)``.  ``far_loads(v, omega)``
+    returns ``(int u_hat dA, int (r x u_hat)_z dA)`` per unit density where the ICR is far
+    (the integrand is analytic there: a quadrature rule, or the inverse-distance
+    expansion of :mod:`.far_field`).  Both branches are evaluated with harmless inputs
+    in the unused one and selected with ``jnp.where`` (finite values and gradients
+    everywhere).
     """
-    speed = safe_norm(v)
+    speed = safe_hypot(v[0], v[1])
     near = (speed <= far * extent * jnp.abs(omega)) & (omega != 0)
     # polar integrals, fed a harmless pure spin where they are not used
-    v_n = jnp.where(near, v, 0.0)
+    vx, vy = jnp.where(near, v[0], 0.0), jnp.where(near, v[1], 0.0)
     w_n = jnp.where(near, omega, 1.0)
-    c = perp(v_n) / w_n
-    iv, irho = polar_integrals(c)
+    cx, cy = -vy / w_n, vx / w_n
+    iv, irho = polar_integrals(jnp.stack([cx, cy]))
     sgn = jnp.sign(w_n)
-    f_near = density * sgn * perp(iv)
-    t_near = density * sgn * (jnp.dot(c, iv) + irho)
-    # the quadrature, fed a harmless pure translation where it is not used
-    v_f = jnp.where(near, jnp.array([1.0, 0.0], dtype=v.dtype), v)
+    fx_near, fy_near = -density * sgn * iv[1], density * sgn * iv[0]
+    t_near = density * sgn * (cx * iv[0] + cy * iv[1] + irho)
+    # the far field, fed a harmless pure translation where it is not used
+    v_f = jnp.stack([jnp.where(near, 1.0, v[0]), jnp.where(near, 0.0, v[1])])
     w_f = jnp.where(near, 0.0, omega)
-    pts, wts = far_rule()
-    f_far, t_far = weighted_point_loads(pts, wts * density, v_f, w_f)
-    return jnp.where(near, f_near, f_far), jnp.where(near, t_near, t_far)
+    f_far, t_far = far_loads(v_f, w_f)
+    force = jnp.stack([jnp.where(near, fx_near, density * f_far[0]), jnp.where(near, fy_near, density * f_far[1])])
+    return force, jnp.where(near, t_near, density * t_far)
+
+
+def quadrature_far_loads(rule):
+    """``far_loads`` for :func:`uniform_region_loads` from a quadrature ``rule() ->
+    (points, area weights)`` over the region."""
+
+    def loads(v, omega):
+        pts, wts = rule()
+        return weighted_point_loads(pts, wts, v, omega)
+
+    return loads
 
 
 def _arc_window(s_lo, width, allowed, dtype):

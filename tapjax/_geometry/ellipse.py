@@ -55,7 +55,7 @@ from .._core.pytree import pytree_dataclass, set_fields
 from .._core.quadrature import gauss_legendre_01
 from .._core.safe_math import rotate, safe_div, safe_norm, safe_sqrt, safe_unit
 from .._core.validation import concrete, scalar
-from .body import Body, SmoothBoundary, uniform_region_loads
+from .body import Body, SmoothBoundary, quadrature_far_loads, uniform_region_loads
 
 __all__ = ["Ellipse", "ellipse"]
 
@@ -234,7 +234,7 @@ class Ellipse(SmoothBoundary, Body):
             return jnp.where(inside, iv_in, iv_out), jnp.where(inside, ir_in, ir_out)
 
         return uniform_region_loads(v, omega, self.extent, self.mass / self.area, polar_integrals,
-                                    lambda: _far_rule(a, b, v.dtype), _FAR_ICR)
+                                    quadrature_far_loads(lambda: _far_rule(a, b, v.dtype)), _FAR_ICR)
 
     # ---------------------------------------------------------------- boundary
 

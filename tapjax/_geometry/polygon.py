@@ -1,13 +1,18 @@
 r"""Uniform convex polygons: geometry, exact friction loads, edges as boundary (layer 1).
 
 Loads.  The integrand ``u_hat`` is discontinuous at the instantaneous centre of rotation
-(ICR) ``c = z x v / omega``.  While the ICR is within four circumradii of the centroid
+(ICR) ``c = z x v / omega``.  While the ICR is within eight circumradii of the centroid
 the loads use the exact per-edge elementary closed form of the integral in polar
 coordinates about the ICR (a signed fan of triangles with apex at the ICR, each reducing
-to ``sqrt`` and ``asinh``); farther away the integrand is analytic over the polygon and
-a Gauss rule (8 x 8 collapsed points per fan triangle from the centroid) is exact to
-rounding, while the fan closed form would lose digits to cancellation.  Both branches
-are computed with harmless inputs in the unused one and selected with ``jnp.where``.
+to square roots and one ``asinh``, written without cancellation inside an edge: the
+difference of two ``asinh`` is one ``asinh`` of a cancellation-free argument).  The sum
+over edges still cancels as the ICR recedes (torque error about ``eps (|c|/R)^2``:
+measured 2e-14 at eight circumradii), so beyond that the loads come from the
+inverse-distance expansion of :mod:`.far_field` (the polygon's complex moments, exact by
+a Gauss rule; 2e-15 at eight circumradii, rounding farther out, pure translation
+included).  Both branches are computed with harmless inputs in the unused one and
+selected with ``jnp.where``.  The far-field coefficients are body constants:
+:meth:`Polygon.prepared` computes them once for the integrators' loops.
 
 Boundary.  Parameter ``s = i + t`` on edge ``i`` (from vertex ``i`` to ``i + 1``,
 counter-clockwise as stored), ``t`` in ``[0, 1)``; inward normals.  An ``allowed``
@@ -29,14 +34,12 @@ import numpy as np
 
 from .._core.pytree import pytree_dataclass, set_fields
 from .._core.quadrature import gauss_legendre_01
-from .._core.safe_math import cross2, perp, safe_norm, safe_unit
+from .._core.safe_math import cross2, perp, safe_sqrt, safe_unit
 from .._core.validation import concrete, points_array, scalar
 from .body import Body, uniform_region_loads
+from .far_field import FAR_ORDER, FAR_RATIO, far_field_coefficients, far_field_loads, region_moments
 
-__all__ = ["Polygon", "polygon", "rectangle", "fan_quadrature", "normalised_vertices"]
-
-_FAR_ICR = 4.0  # closed form while |ICR| <= 4 circumradii, quadrature beyond
-_FAR_ORDER = 8
+__all__ = ["Polygon", "polygon", "rectangle", "fan_quadrature", "normalised_vertices", "polygon_moments"]
 
 
 def fan_quadrature(vertices, n):
@@ -55,39 +58,56 @@ def fan_quadrature(vertices, n):
     return pts.reshape(-1, 2), weights.reshape(-1)
 
 
-def _edge_h2asinh(h, t):
-    """``h^2 asinh(t/|h|)``, equal to 0 (value and gradient) at ``h = 0``."""
-    zero = h == 0
-    hs = jnp.where(zero, 1.0, h)
-    return jnp.where(zero, 0.0, hs * hs * jnp.arcsinh(t / jnp.abs(hs)))
-
-
 def _closed_form(verts, c):
     """``(int e dA, int |r - c| dA)`` over the polygon, ``e = (r - c)/|r - c|``.
 
-    Signed fan of triangles (c, A_i, A_{i+1}); for the edge A -> B with unit tangent
-    ``u``, outward normal ``n`` and ``h = (A - c).n``, ``t_A = (A - c).u``:
+    Signed fan of triangles (c, A_i, A_{i+1}); for the edge A -> B of length ``L`` with
+    unit tangent ``u``, outward normal ``n``, ``h = (A - c).n``, ``t_A = (A - c).u``,
+    ``t_B = t_A + L`` and ``rho = |. - c|`` at the vertices (computed once per vertex):
 
-    * ``int e dA = 1/2 [n h^2 (asinh(t_B/|h|) - asinh(t_A/|h|)) + u h (rho_B - rho_A)]``
-    * ``int rho dA = h/6 [t_B rho_B - t_A rho_A + h^2 (asinh(t_B/|h|) - asinh(t_A/|h|))]``
+    * ``int e dA = 1/2 [n h^2 D + u h (rho_B - rho_A)]``,
+    * ``int rho dA = h/6 [t_B rho_B - t_A rho_A + h^2 D]``,
+
+    with ``D = asinh(t_B/|h|) - asinh(t_A/|h|) = asinh(X)``: ``X = L (t_A + t_B) /
+    (t_B rho_A + t_A rho_B)`` when ``t_A, t_B`` have one sign, ``X = (t_B rho_A - t_A
+    rho_B) / h^2`` otherwise -- both free of cancellation, so are
+    ``rho_B - rho_A = L (t_A + t_B)/(rho_A + rho_B)`` and ``t_B rho_B - t_A rho_A =
+    L rho_B + t_A (rho_B - rho_A)``.  ``h^2 D`` vanishes with ``h`` (value and gradient;
+    below ``|h| = 1e-100`` m it is set to its limit 0).
     """
     a = verts
-    b = jnp.roll(verts, -1, axis=0)
-    d = b - a
-    length = safe_norm(d)
+    d = jnp.roll(verts, -1, axis=0) - a
+    length = jnp.sqrt(jnp.sum(d * d, -1))
     u = d / length[:, None]
-    n = jnp.stack([u[:, 1], -u[:, 0]], axis=-1)
-    ac = a - c[None, :]
-    h = jnp.sum(ac * n, axis=-1)
-    ta = jnp.sum(ac * u, axis=-1)
+    ux, uy = u[:, 0], u[:, 1]
+    ax, ay = a[:, 0] - c[0], a[:, 1] - c[1]
+    # (unscaled: an underflowing square means the ICR is within 1e-154 m of a vertex,
+    # where that vertex's terms vanish to far below rounding anyway)
+    ra = safe_sqrt(ax * ax + ay * ay)
+    rb = jnp.roll(ra, -1)
+    h = ax * uy - ay * ux
+    ta = ax * ux + ay * uy
     tb = ta + length
-    ra = safe_norm(jnp.stack([ta, h], axis=-1))
-    rb = safe_norm(jnp.stack([tb, h], axis=-1))
-    drho = length * (ta + tb) / (ra + rb)  # rho_B - rho_A without cancellation
-    dg = _edge_h2asinh(h, tb) - _edge_h2asinh(h, ta)
-    iv = 0.5 * (n * dg[:, None] + u * (h * drho)[:, None])
-    irho = h / 6.0 * (tb * rb - ta * ra + dg)
-    return jnp.sum(iv, axis=0), jnp.sum(irho)
+    rsum = ra + rb
+    drho = length * (ta + tb) / jnp.where(rsum > 0, rsum, 1.0)
+    same = ta * tb > 0
+    tiny = jnp.abs(h) <= 1e-100
+    h2 = h * h
+    x = jnp.where(same, length * (ta + tb) / jnp.where(same, tb * ra + ta * rb, 1.0),
+                  (tb * ra - ta * rb) / jnp.where(tiny, 1.0, h2))
+    dg = jnp.where(tiny, 0.0, h2 * jnp.arcsinh(x))
+    hd = h * drho
+    ivx = 0.5 * jnp.sum(uy * dg + ux * hd)
+    ivy = 0.5 * jnp.sum(-ux * dg + uy * hd)
+    irho = jnp.sum(h / 6.0 * (length * rb + ta * drho + dg))
+    return jnp.stack([ivx, ivy]), irho
+
+
+def polygon_moments(vertices, order=FAR_ORDER):
+    """Complex area moments ``int z^j conj(z)^k dA`` (``j <= order``, ``k <= order + 1``)
+    of the polygon, exact (a Gauss rule of degree ``2 order + 3`` on the fan of
+    triangles from the centroid)."""
+    return region_moments(*fan_quadrature(vertices, order + 2), order)
 
 
 def normalised_vertices(v):
@@ -164,9 +184,10 @@ class Polygon(Body):
     # ------------------------------------------------------------------ loads
 
     def unit_loads(self, v, omega):
-        verts = self.vertices
-        return uniform_region_loads(v, omega, self.extent, self.mass / self.area, lambda c: _closed_form(verts, c),
-                                    lambda: fan_quadrature(verts, _FAR_ORDER), _FAR_ICR)
+        return self.prepared().unit_loads(v, omega)
+
+    def prepared(self):
+        return PolygonLoads(self, far_field_coefficients(polygon_moments(self.vertices)))
 
     # --------------------------------------------------------------- boundary
 
@@ -230,6 +251,37 @@ class Polygon(Body):
         f = found[..., None]
         s = jnp.mod(i.astype(direction.dtype) + ti, n)
         return jnp.where(found, s, nan), jnp.where(f, point, nan), jnp.where(f, normals[i], nan), found
+
+
+@pytree_dataclass
+class PolygonLoads(Body):
+    """A :class:`Polygon` with its far-field coefficients computed (what
+    :meth:`Polygon.prepared` returns; integrators evaluate its loads in their loops).
+    Same mass properties, loads and support as the polygon."""
+
+    polygon: Polygon
+    far_coefficients: jax.Array
+
+    @property
+    def mass(self):
+        return self.polygon.mass
+
+    @property
+    def inertia(self):
+        return self.polygon.inertia
+
+    @property
+    def extent(self):
+        return self.polygon.extent
+
+    def prepared(self):
+        return self
+
+    def unit_loads(self, v, omega):
+        poly, coef = self.polygon, self.far_coefficients
+        verts = poly.vertices
+        return uniform_region_loads(v, omega, poly.extent, poly.mass / poly.area, lambda c: _closed_form(verts, c),
+                                    lambda vf, wf: far_field_loads(coef, vf, wf), FAR_RATIO)
 
 
 def polygon(vertices, mass) -> Polygon:

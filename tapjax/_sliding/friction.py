@@ -17,11 +17,10 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from .._core.safe_math import rotate
 from .._core.validation import check_twist
 from .._geometry.body import check_body
 
-__all__ = ["friction_wrench"]
+__all__ = ["friction_wrench", "world_wrench"]
 
 
 def friction_wrench(body, surface, twist, theta=0.0):
@@ -54,9 +53,18 @@ def friction_wrench(body, surface, twist, theta=0.0):
     check_body(body)
     twist = check_twist(twist)
     theta = jnp.asarray(theta, dtype=twist.dtype)
-    v_body = rotate(twist[:2], -theta)
-    force_b, torque = body.unit_loads(v_body, twist[2])
+    fx, fy, tau = world_wrench(body, surface, twist[0], twist[1], twist[2], jnp.cos(theta), jnp.sin(theta))
+    return jnp.stack([fx, fy, tau])
+
+
+def world_wrench(body, surface, vx, vy, omega, cos_t, sin_t):
+    """:func:`friction_wrench` on scalar components (no checks): world-frame twist
+    ``(vx, vy, omega)`` and the orientation's ``cos``/``sin``; returns ``(fx, fy, tau)``.
+    The integrators' right-hand side (per-element arithmetic fuses best under ``vmap``)."""
+    vbx = cos_t * vx + sin_t * vy  # world -> body: rotate by -theta
+    vby = -sin_t * vx + cos_t * vy
+    force_b, torque = body.unit_loads(jnp.stack([vbx, vby]), omega)
     mug = surface.mu * surface.g
-    force = -mug * rotate(force_b, theta)
-    tau = -mug * surface.torque_scale * torque
-    return jnp.concatenate([force, tau[None]])
+    fx = -mug * (cos_t * force_b[0] - sin_t * force_b[1])
+    fy = -mug * (sin_t * force_b[0] + cos_t * force_b[1])
+    return fx, fy, -mug * surface.torque_scale * torque

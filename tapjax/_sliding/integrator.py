@@ -22,9 +22,13 @@ the tap to 0 at rest; ``1 - u^2`` is the fraction of kinetic energy dissipated).
 The slide ends *exactly* at ``u = 0`` -- there is no event to locate, the integration
 interval is fixed, and the displacement, the duration and their derivatives are smooth
 functions of the inputs (no step-size jumps).  An adaptive Dormand-Prince 5(4)
-integrator runs from ``u = 1`` to ``u = exp(-s_max)`` and the last ``exp(-2 s_max)``
-of the energy is closed along the settled direction (the exact motion once the
-direction has converged: constant deceleration).  Pure translation and pure spin keep
+integrator runs from ``u = 1`` towards ``u = exp(-s_max)`` and what is left is
+closed along the settled direction (the exact motion once the direction has converged:
+constant deceleration).  It stops earlier, at the first accepted step where the
+energy left (``u^2``) and the relative change the direction would still make
+(``u |dn/ds| = u^2 |dn/du|``, ``s = -log u``) are both below ``rtol``: the closure is
+then good to ``rtol`` and the slow last approach of the direction to its limit (about
+1.4 steps per e-fold of ``u``) is not integrated.  Pure translation and pure spin keep
 ``n`` constant, the right-hand sides are then polynomials in ``u``, and the closed forms
 (``x_f = v0^2/(2 mu g)``, ``t_f = v0/(mu g)``, Eqs. 2.26-2.27) come out to rounding.
 
@@ -41,14 +45,14 @@ import jax.numpy as jnp
 
 from .._core.ode import rk_step
 from .._core.pytree import pytree_dataclass, set_fields
-from .._core.safe_math import safe_norm
+from .._core.safe_math import safe_hypot, safe_norm
 from .._core.status import RESULTS, first_failure
 from .._core.validation import as_float, concrete
-from .friction import friction_wrench
+from .friction import world_wrench
 from .pivot import pivot_finish, pivot_state
 
-__all__ = ["SlideOptions", "slide_raw", "Problem", "integrate", "rest", "DEFAULT_RTOL", "DEFAULT_MAX_STEPS",
-           "DEFAULT_S_MAX", "inputs_valid", "status_of"]
+__all__ = ["SlideOptions", "slide_raw", "Problem", "Stepper", "integrate", "rest", "lane_problem", "lane_result",
+           "DEFAULT_RTOL", "DEFAULT_MAX_STEPS", "DEFAULT_S_MAX", "inputs_valid", "status_of"]
 
 DEFAULT_RTOL = 1e-10
 DEFAULT_MAX_STEPS = 4096
@@ -63,8 +67,9 @@ class SlideOptions:
         relative to the distance ``r0^2 / p0`` and time ``r0 / p0`` scales of the slide
         (the default 1e-10 gives about 1e-9 relative displacement accuracy).
     max_steps : bound on integration steps (accepted and rejected).
-    s_max : the integration stops when the kinetic energy has fallen by
-        ``exp(-2 s_max)``; the remainder is closed along the settled direction.
+    s_max : the integration stops at the latest when the kinetic energy has fallen by
+        ``exp(-2 s_max)`` (earlier once the direction has settled to ``rtol``, see the
+        module docstring); the remainder is closed along the settled direction.
     """
 
     rtol: jax.Array = DEFAULT_RTOL
@@ -89,13 +94,15 @@ class SlideOptions:
 
 
 def _accel(body, surface, k, n, theta):
-    """``A`` and ``p`` for the unit energy direction ``n`` at orientation ``theta``."""
-    nn = n / safe_norm(n)
-    twist = jnp.stack([nn[0], nn[1], nn[2] / k])
-    w = friction_wrench(body, surface, twist, theta)
-    a = jnp.stack([w[0] / body.mass, w[1] / body.mass, k * w[2] / body.inertia])
-    p = -jnp.dot(nn, a)
-    return nn, a, p
+    """``(n_hat, A, p)`` for the energy direction ``n`` (normalised here) at orientation
+    ``theta``, as 3-tuples of scalars (per-element arithmetic: the form XLA fuses best
+    inside the vmapped loop)."""
+    r = safe_hypot(n[0], n[1], n[2])
+    n0, n1, n2 = n[0] / r, n[1] / r, n[2] / r
+    fx, fy, tau = world_wrench(body, surface, n0, n1, n2 / k, jnp.cos(theta), jnp.sin(theta))
+    a0, a1, a2 = fx / body.mass, fy / body.mass, k * tau / body.inertia
+    p = -(n0 * a0 + n1 * a1 + n2 * a2)
+    return (n0, n1, n2), (a0, a1, a2), p
 
 
 class Problem:
@@ -112,6 +119,7 @@ class Problem:
 
     def __init__(self, body, surface, twist0, theta0, opts):
         dtype = twist0.dtype
+        body = body.prepared()  # the load constants, computed once outside the loop
         self.body, self.surface, self.dtype = body, surface, dtype
         self.k = k = body.radius_of_gyration.astype(dtype)
         w0 = jnp.stack([twist0[0], twist0[1], k * twist0[2]])
@@ -135,20 +143,18 @@ class Problem:
 
     def rhs(self, u, y):
         """``dy/du`` and the dissipation rate ``p``."""
-        n, theta = y[:3], y[5]
-        nn, a, p = _accel(self.body, self.surface, self.k, n, theta)
-        r0 = self.r0
-        dn = (a / p + nn) / u
-        dx = r0 * r0 * u * nn[:2] / p
-        dth = r0 * r0 * u * nn[2] / (self.k * p)
-        dt = r0 / p
-        return -jnp.concatenate([dn, dx, dth[None], dt[None]]), p
+        nn, a, p = jax.lax.optimization_barrier(_accel(self.body, self.surface, self.k, y[:3], y[5]))
+        r0, k = self.r0, self.k
+        scale = r0 * r0 * u / p
+        return -jnp.stack([(a[0] / p + nn[0]) / u, (a[1] / p + nn[1]) / u, (a[2] / p + nn[2]) / u,
+                           scale * nn[0], scale * nn[1], scale * nn[2] / k, r0 / p]), p
 
-    def finish(self, y, p_end):
-        """Close the remaining ``u_end`` of the energy along the settled direction
-        (``p_end``: the dissipation rate at ``y``, from the last stage of the last step)."""
+    def finish(self, y, p_end, tail):
+        """Close the remaining speed fraction ``tail`` (the ``u`` where the integration
+        stopped) along the settled direction (``p_end``: the dissipation rate at ``y``,
+        from the last stage of the last step)."""
         nn = y[:3] / safe_norm(y[:3])
-        r0, tail = self.r0, self.u_end
+        r0 = self.r0
         x = y[3:5] + 0.5 * r0 * r0 * tail * tail * nn[:2] / p_end
         theta = y[5] + 0.5 * r0 * r0 * tail * tail * nn[2] / (self.k * p_end)
         duration = y[6] + r0 * tail / p_end
@@ -158,8 +164,11 @@ class Problem:
         return disp, duration
 
 
-def integrate(prob, opts, record=0):
-    """Adaptive integration from u = 1 to u_end (``lax.while_loop``).
+class Stepper:
+    """The adaptive loop of one slide as its pieces: :meth:`init` (the carry),
+    :meth:`running` (the loop condition), :meth:`step` (one attempted step) and
+    :meth:`outcome` -- used by :func:`integrate` (one ``lax.while_loop``) and by the
+    lane-refilling batch loop of :mod:`.batch_loop` (same steps, so the same numbers).
 
     Stops early when a discrete support starts to pivot (detected once the moving
     point's speed is below ``1e3 rtol`` of the rotation speed at the body's extent,
@@ -167,71 +176,95 @@ def integrate(prob, opts, record=0):
     tried, or when the step size collapses.  ``record`` (static) keeps the accepted
     nodes in a buffer of that length (for trajectories).
     """
-    dtype = prob.dtype
-    rtol, max_steps = opts.rtol, opts.max_steps
-    u_end = prob.u_end
-    h0 = jnp.asarray(0.02, dtype)
-    has_support = prob.support is not None
 
-    def pivot_of(u, y):
-        if not has_support:
+    def __init__(self, prob, opts, record=0):
+        self.prob, self.opts, self.record = prob, opts, record
+        self.h0 = jnp.asarray(0.02, prob.dtype)  # the first step
+
+    def pivot_of(self, u, y):
+        if self.prob.support is None:
             return jnp.asarray(False), jnp.asarray(0)
-        stick = pivot_state(prob, u, y)[0]
+        stick = pivot_state(self.prob, u, y)[0]
         return jnp.any(stick), jnp.argmax(stick)
 
-    def cond(c):
-        u, _, h, _, piv, _, _, n_tot = c[:8]
-        return (u > u_end) & (n_tot < max_steps) & ~piv & (h > 1e-13 * u)
+    def init(self):
+        prob, dtype = self.prob, self.prob.dtype
+        u0 = jnp.asarray(1.0, dtype)
+        piv0, j0 = self.pivot_of(u0, prob.y0)
+        c0 = (u0, prob.y0, self.h0, jnp.asarray(jnp.inf, dtype), piv0, j0, jnp.asarray(0), jnp.asarray(0),
+              jnp.ones(7, dtype), jnp.ones((), dtype), jnp.zeros_like(prob.y0), jnp.asarray(False))
+        if self.record:
+            bu = jnp.full((self.record,), u0)
+            by = jnp.broadcast_to(prob.y0, (self.record, prob.y0.shape[0]))
+            c0 = c0 + (bu, by)
+        return c0
 
-    def body_fn(c):
-        u, y, h, pmin, piv, jpiv, n_acc, n_tot, scale, p_last = c[:10]
-        h = jax.lax.stop_gradient(jnp.minimum(h, u - u_end))
-        y1, err, ps = rk_step(prob.rhs, u, y, -h)
-        # the first stage of the first step is the start: it sets the error scales
-        scale = jnp.where(n_tot == 0, prob.error_scale(ps[0]), scale)
+    def running(self, c):
+        u, _, h, _, piv, _, _, n_tot = c[:8]
+        settled = c[11]
+        # (n_tot counts the priming pass: max_steps real steps)
+        return (u > self.prob.u_end) & (n_tot <= self.opts.max_steps) & ~piv & (h > 1e-13 * u) & ~settled
+
+    def step(self, c):
+        prob, rtol, u_end, record = self.prob, self.opts.rtol, self.prob.u_end, self.record
+        u, y, h, pmin, piv, jpiv, n_acc, n_tot, scale, p_last, k0, _ = c[:12]
+        # FSAL: the first stage at (u, y) is the previous step's last (or, after a
+        # rejected step, this point's first).  The loop's first pass is a step of size
+        # 0, which evaluates every stage at the start: its last stage primes k0 (and
+        # the start's dissipation rate sets the error scales); it is not counted.
+        prime = n_tot == 0
+        h = jax.lax.stop_gradient(jnp.where(prime, 0.0, jnp.minimum(h, u - u_end)))
+        y1, err, ps, ks = rk_step(prob.rhs, u, y, -h, (k0, p_last))
+        scale = jnp.where(prime, prob.error_scale(ps[6]), scale)
         en = jnp.max(jnp.abs(err) / scale) / rtol
         en = jax.lax.stop_gradient(jnp.where(jnp.isfinite(en), en, jnp.inf))
-        accept = en <= 1.0
+        accept = (en <= 1.0) & ~prime
         fac = jnp.clip(0.9 * jnp.where(en > 0, en, 1e-10) ** -0.2, 0.2, 5.0)
-        h_new = jax.lax.stop_gradient(h * fac)
+        h_new = jax.lax.stop_gradient(jnp.where(prime, self.h0, h * fac))
         u_new = jnp.where(accept, u - h, u)
         u_new = jnp.where(accept & (u - h - u_end <= 1e-12 * u_end), u_end, u_new)
         y_new = jnp.where(accept, y1, y)
-        pmin = jnp.where(accept, jnp.minimum(pmin, jnp.min(ps)), pmin)
-        p_last = jnp.where(accept, ps[6], p_last)  # the last stage is at the new state
-        piv_new, j_new = pivot_of(u_new, y_new)
-        out = (u_new, y_new, h_new, pmin, piv_new, j_new, n_acc + accept, n_tot + 1, scale, p_last)
+        ps_step = jnp.where(prime, ps[6], ps)  # (the prime's stages all sit at the start)
+        pmin = jnp.where(accept | prime, jnp.minimum(pmin, jnp.min(ps_step)), pmin)
+        p_last = jnp.where(accept | prime, ps[6], ps[0])  # the last stage is at the new state
+        k0 = jnp.where(accept | prime, ks[6], ks[0])
+        piv_new, j_new = self.pivot_of(u_new, y_new)
+        # the settled-direction closure of what is left is good to rtol: the energy left
+        # is below rtol and so is the relative change u |dn/ds| = u^2 |dn/du| the direction
+        # would still make
+        u2 = u_new * u_new
+        settled = jax.lax.stop_gradient(accept & (u2 <= rtol) & (u2 * jnp.max(jnp.abs(k0[:3])) <= rtol))
+        out = (u_new, y_new, h_new, pmin, piv_new, j_new, n_acc + accept, n_tot + 1, scale, p_last, k0, settled)
         if record:
-            bu, by = c[10], c[11]
+            bu, by = c[12], c[13]
             idx = jnp.minimum(n_acc + 1, record - 1)
             bu = jnp.where(accept, bu.at[idx].set(u_new), bu)
             by = jnp.where(accept, by.at[idx].set(y_new), by)
             out = out + (bu, by)
         return out
 
-    u0 = jnp.asarray(1.0, dtype)
-    piv0, j0 = pivot_of(u0, prob.y0)
-    one = jnp.ones((), dtype)
-    c0 = (u0, prob.y0, h0, jnp.asarray(jnp.inf, dtype), piv0, j0, jnp.asarray(0), jnp.asarray(0),
-          jnp.ones(7, dtype), one)
+    def outcome(self, c):
+        u, y, _, pmin, piv, jpiv, n_acc, n_tot, _, p_last, _, settled = c[:12]
+        reached = (u <= self.prob.u_end) | piv | settled
+        return dict(u=u, y=y, pmin=pmin, reached=reached, piv=piv, jpiv=jpiv, n_acc=n_acc, p_end=p_last,
+                    out_of_steps=~reached & (n_tot > self.opts.max_steps))
+
+
+def integrate(prob, opts, record=0):
+    """Adaptive integration from u = 1 towards u_end (one ``lax.while_loop`` of
+    :class:`Stepper`); returns its outcome dict (and the node buffers with ``record``)."""
+    st = Stepper(prob, opts, record)
+    c = jax.lax.while_loop(st.running, st.step, st.init())
+    out = st.outcome(c)
     if record:
-        bu = jnp.full((record,), u0)
-        by = jnp.broadcast_to(prob.y0, (record, prob.y0.shape[0]))
-        c0 = c0 + (bu, by)
-    c = jax.lax.while_loop(cond, body_fn, c0)
-    u, y, _, pmin, piv, jpiv, n_acc, n_tot, _, p_last = c[:10]
-    reached = (u <= u_end) | piv
-    out = dict(u=u, y=y, pmin=pmin, reached=reached, piv=piv, jpiv=jpiv, n_acc=n_acc, p_end=p_last,
-               out_of_steps=~reached & (n_tot >= max_steps))
-    if record:
-        return out, (c[10], c[11])
+        return out, (c[12], c[13])
     return out
 
 
 def rest(prob, u, y, piv, jpiv, p_end):
     """Displacement, duration and final dissipation rate once the loop has stopped:
     the settled-direction tail, or the closed-form pivot about support point ``jpiv``."""
-    disp, duration = prob.finish(y, p_end)
+    disp, duration = prob.finish(y, p_end, u)
     if prob.support is not None:
         disp_p, dur_p = pivot_finish(prob, u, y, jpiv)
         pivoting = piv & prob.moving
@@ -260,20 +293,30 @@ def status_of(valid, surface, result, disp, duration, p_end):
     )
 
 
+def lane_problem(body, surface, twist0, theta0, opts):
+    """``(valid, Problem)`` of one slide; invalid inputs (traced) integrate from a zero
+    twist, which ends at once, and get NaN results from :func:`lane_result`."""
+    valid = inputs_valid(body, surface, twist0, theta0)
+    twist = jnp.where(valid, twist0, 0.0)
+    theta = jnp.where(valid, theta0, 0.0)
+    return valid, Problem(body, surface, twist, theta, opts)
+
+
+def lane_result(valid, surface, prob, res):
+    """``(displacement, duration, status, accepted steps)`` from the loop's outcome."""
+    disp, duration, p_end = rest(prob, res["u"], res["y"], res["piv"], res["jpiv"], res["p_end"])
+    res = dict(res, moving=prob.moving)
+    status = status_of(valid, surface, res, disp, duration, p_end)
+    disp = jnp.where(valid, disp, jnp.nan)
+    duration = jnp.where(valid, duration, jnp.nan)
+    return disp, duration, status, res["n_acc"]
+
+
 def slide_raw(body, surface, twist0, theta0, opts):
     """``(displacement, duration, status, accepted steps)`` of one slide (traceable).
 
     Invalid inputs (traced) give NaN values and the ``invalid_input`` status; the
     integration then runs from a zero twist, which ends at once.
     """
-    valid = inputs_valid(body, surface, twist0, theta0)
-    twist = jnp.where(valid, twist0, 0.0)
-    theta = jnp.where(valid, theta0, 0.0)
-    prob = Problem(body, surface, twist, theta, opts)
-    res = integrate(prob, opts)
-    disp, duration, p_end = rest(prob, res["u"], res["y"], res["piv"], res["jpiv"], res["p_end"])
-    res["moving"] = prob.moving
-    status = status_of(valid, surface, res, disp, duration, p_end)
-    disp = jnp.where(valid, disp, jnp.nan)
-    duration = jnp.where(valid, duration, jnp.nan)
-    return disp, duration, status, res["n_acc"]
+    valid, prob = lane_problem(body, surface, twist0, theta0, opts)
+    return lane_result(valid, surface, prob, integrate(prob, opts))

@@ -7,20 +7,24 @@ one-variable table (:mod:`.table`), built per call or passed in by the user.
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import Mesh, PartitionSpec
 
 from .._core.pytree import pytree_dataclass
 from .._core.status import RESULTS, check_status, first_failure
 from .._core.validation import as_float, check_finite, check_twist, concrete
 from .._geometry.body import check_body
+from .batch_loop import slide_lanes
 from .derivatives import differentiable_slide
 from .integrator import DEFAULT_MAX_STEPS, DEFAULT_RTOL, DEFAULT_S_MAX, SlideOptions
 from .surface import Surface
 from .table import AxisymmetricTable, axisymmetric_table, check_tabulable, table_slide
 
-__all__ = ["SlideResult", "slide", "SLIDE_METHODS", "check_surface"]
+__all__ = ["SlideResult", "slide", "slide_batch", "SLIDE_METHODS", "check_surface"]
 
 SLIDE_METHODS = ("direct", "table", "auto")
 
@@ -190,3 +194,79 @@ def _table_lookup(body, surface, twists, table):
         return SlideResult(disp, jnp.where(valid, dur, jnp.nan), status, jnp.zeros((), jnp.int32))
 
     return jax.vmap(one)(twists) if twists.ndim == 2 else one(twists)
+
+
+def slide_batch(body, surface, twists, theta0=0.0, *, lanes: int = 1024, rtol=DEFAULT_RTOL,
+                max_steps=DEFAULT_MAX_STEPS, s_max=DEFAULT_S_MAX, devices=None, throw: bool = False) -> SlideResult:
+    """Many slides to rest, fast: the forward-only batch of :func:`slide`.
+
+    Parameters
+    ----------
+    body, surface : as for :func:`slide` (one body and surface for the whole batch).
+    twists : ``(N, 3)`` initial **world-frame** twists ``(vx, vy, omega)`` [m/s, rad/s].
+    theta0 : initial orientations [rad], scalar or ``(N,)``.
+    lanes : slides integrated at once per device (static).  Each pass of the loop makes
+        one step in every lane and a lane whose slide has stopped takes the next one, so
+        the batch costs about the *mean* number of steps per slide, where ``jax.vmap``
+        of :func:`slide` costs the *largest* (:mod:`tapjax._sliding.batch_loop`).
+        Results do not depend on it (nor on the order of the batch).
+    rtol, max_steps, s_max : as for :func:`slide` (traced: new values do not recompile).
+    devices : devices to split the batch over (default: all local devices; start Python
+        with ``JAX_NUM_CPU_DEVICES=<cores>`` to use every CPU core); one refilling loop
+        per device on its share (``jax.shard_map``).
+    throw : raise ``RuntimeError`` when a slide did not converge.
+
+    Returns
+    -------
+    :class:`SlideResult` with leading dimension ``N``: the same numbers as
+    ``slide(body, surface, twists, theta0)`` to rounding, statuses included (invalid
+    traced inputs: ``invalid_input`` and NaN values; concrete non-finite twists raise
+    ``ValueError`` naming the parameter).  Works under ``jit``; **values only** -- it is
+    not differentiable (use :func:`slide` for ``jvp``/``jacfwd``/``grad``).
+    """
+    check_body(body)
+    check_surface(surface)
+    arr = as_float(twists)
+    if arr.ndim != 2 or arr.shape[-1] != 3 or arr.shape[0] == 0:
+        raise ValueError(f"twists must have shape (N, 3) with N >= 1 = (vx, vy, omega), got {arr.shape}")
+    check_finite(("twists",), (arr,))
+    theta0 = jnp.asarray(theta0, arr.dtype)
+    if theta0.shape not in ((), (arr.shape[0],)):
+        raise ValueError(f"theta0 must be a scalar or of shape ({arr.shape[0]},), got {theta0.shape}")
+    check_finite(("theta0",), (theta0,))
+    theta0 = jnp.broadcast_to(theta0, arr.shape[:1])
+    if isinstance(lanes, bool) or not isinstance(lanes, (int, np.integer)) or lanes < 1:
+        raise ValueError(f"lanes must be an integer >= 1, got {lanes!r}")
+    opts = SlideOptions(rtol, max_steps, s_max)
+    devs = tuple(jax.local_devices() if devices is None else devices)
+    n, nd = arr.shape[0], len(devs)
+    if nd > 1:
+        size = -(-n // nd) * nd
+        pad = size - n
+        tw = jnp.concatenate([arr, jnp.repeat(arr[-1:], pad, axis=0)])
+        th = jnp.concatenate([theta0, jnp.repeat(theta0[-1:], pad, axis=0)])
+        res = _sharded_lanes(devs, int(lanes))(body, surface, tw, th, opts)
+        res = jax.tree_util.tree_map(lambda x: x[:n], res)
+    else:
+        res = _lanes_jit(body, surface, arr, theta0, opts, int(lanes))
+    check_status(res.status, throw, "slide did not come to rest")
+    return res
+
+
+def _lanes(body, surface, twists, thetas, opts, lanes):
+    return SlideResult(*slide_lanes(body, surface, twists, thetas, opts, lanes))
+
+
+_lanes_jit = jax.jit(_lanes, static_argnums=(5,))
+
+
+@functools.lru_cache(maxsize=16)
+def _sharded_lanes(devices, lanes):
+    mesh = Mesh(np.array(devices), ("batch",))
+    rep, bat = PartitionSpec(), PartitionSpec("batch")
+
+    def local(body, surface, twists, thetas, opts):
+        return _lanes(body, surface, twists, thetas, opts, lanes)
+
+    return jax.jit(jax.shard_map(local, mesh=mesh, in_specs=(rep, rep, bat, bat, rep), out_specs=bat,
+                                 check_vma=False))

@@ -95,7 +95,8 @@ def _nodes_raw(body, surface, twist0, theta0, opts, nodes, accelerations=True):
     tw = jnp.stack([r * nn[:, 0], r * nn[:, 1], r * nn[:, 2] / k], axis=-1)
     pose = by[:, 3:6]
     if accelerations:
-        acc = jax.vmap(lambda tw_, th: friction_wrench(body, surface, tw_, th))(tw, pose[:, 2])
+        loads = body.prepared()
+        acc = jax.vmap(lambda tw_, th: friction_wrench(loads, surface, tw_, th))(tw, pose[:, 2])
         acc = acc / jnp.stack([body.mass, body.mass, body.inertia])
     else:  # positions only (a trajectory fit): the loads at the nodes cost ~40 % of a slide
         acc = jnp.full_like(tw, jnp.nan)
