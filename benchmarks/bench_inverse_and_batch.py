@@ -37,6 +37,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import tapjax as tj  # noqa: E402
+from tapjax._core.pytree import pytree_dataclass  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_disk_slides import M, MU, R, diffrax_batch, random_twists  # noqa: E402
@@ -139,6 +140,7 @@ def nonaxisymmetric_twists(n, seed=0):
     return jnp.asarray(np.stack([v * np.cos(a), v * np.sin(a), w], 1)), jnp.asarray(rng.uniform(-np.pi, np.pi, n))
 
 
+@pytree_dataclass
 class QuadraturePolygon(tj.Polygon):
     """Baseline for P3: the polygon loads as they were before the far-field expansion
     (the exact per-edge closed form within 4 circumradii, a 256-point fan Gauss rule --

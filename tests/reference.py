@@ -278,3 +278,13 @@ def wrench_ellipse(a, b, mass, mu, g, torque_scale, twist, theta=0.0):
         tq = dens * sg * (c @ iv + ir)
     f = -mu * g * np.array([c_ * fb[0] - s_ * fb[1], s_ * fb[0] + c_ * fb[1]])
     return np.array([f[0], f[1], -mu * g * torque_scale * tq])
+
+
+def random_twists(n, seed=0):
+    """``(n, 3)`` world-frame twists of the kind the batch tests use: speed uniform in
+    [0.2, 2] m/s in a uniform direction, spin uniform in [-30, 30] rad/s."""
+    rng = np.random.default_rng(seed)
+    v = rng.uniform(0.2, 2.0, n)
+    a = rng.uniform(-np.pi, np.pi, n)
+    w = rng.uniform(-30.0, 30.0, n)
+    return np.stack([v * np.cos(a), v * np.sin(a), w], 1)

@@ -15,18 +15,11 @@ import numpy as np
 import pytest
 
 import tapjax as tj
+from reference import random_twists as _twists
 
 ROOT = Path(__file__).resolve().parents[1]
 BODY = tj.rectangle(0.08, 0.05, 0.2)
 SURF = tj.Surface(0.25)
-
-
-def _twists(n, seed=0):
-    rng = np.random.default_rng(seed)
-    v = rng.uniform(0.2, 2.0, n)
-    a = rng.uniform(-np.pi, np.pi, n)
-    w = rng.uniform(-30.0, 30.0, n)
-    return np.stack([v * np.cos(a), v * np.sin(a), w], 1)
 
 
 def test_sharded_batches_equal_unsharded_ones():

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import tapjax as tj
+from reference import random_twists
 from tapjax._geometry.body import weighted_point_loads
 from tapjax._geometry.far_field import (FAR_ORDER, expansion_coefficients, far_field_coefficients,
                                         far_field_loads)
@@ -121,15 +122,15 @@ def test_far_field_gradients_are_finite_through_pure_translation_and_rest():
 # ----------------------------------------------------------------- slide_batch
 
 def _twists(n, seed):
-    rng = np.random.default_rng(seed)
-    v = rng.uniform(0.2, 2.0, n)
-    a = rng.uniform(-np.pi, np.pi, n)
-    w = rng.uniform(-30.0, 30.0, n)
-    return jnp.asarray(np.stack([v * np.cos(a), v * np.sin(a), w], 1)), jnp.asarray(rng.uniform(-np.pi, np.pi, n))
+    """Random twists (tests/reference.py) and random orientations."""
+    theta = np.random.default_rng(seed + 1000).uniform(-np.pi, np.pi, n)
+    return jnp.asarray(random_twists(n, seed)), jnp.asarray(theta)
 
 
-@pytest.mark.parametrize("body", [POLYGONS[0], tj.barbell(0.1, 0.1)], ids=["square", "barbell"])
+@pytest.mark.parametrize("body", [POLYGONS[0], pytest.param(tj.barbell(0.1, 0.1), marks=pytest.mark.slow)],
+                         ids=["square", "barbell"])
 def test_slide_batch_matches_slide_for_any_lanes_and_order(body):
+    """(The barbell -- pivoting supports in the lanes -- in the slow run.)"""
     tw, th = _twists(12, seed=4)
     tw = tw.at[3].set(jnp.array([0.7, -0.2, 0.0]))  # pure translation in the batch
     base = tj.slide(body, S, tw, th, rtol=1e-8)
