@@ -7,8 +7,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+import tapjax as tj
 from tapjax import cli
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -36,8 +38,13 @@ def test_solve_json_round_trips_through_slide(capsys):
     rc = cli.main(["slide", "--shape", "disk", "--mu", "0.25", "--twist", str(tw["vx_m_s"]), str(tw["vy_m_s"]),
                    str(tw["omega_rad_s"]), "--json"])
     d = json.loads(capsys.readouterr().out)["displacement"]
-    assert d["dx_m"] == pytest.approx(0.1, abs=1e-9) and d["dy_m"] == pytest.approx(0.02, abs=1e-9)
-    assert d["dtheta_rad"] == pytest.approx(1.5, abs=1e-9)
+    # the CLI slide at its default tolerance (about 1e-9 relative: this disk slide crosses
+    # its rim, where the direct integrator errs by ~3e-9 rad)
+    assert rc == 0 and d["dx_m"] == pytest.approx(0.1, abs=1e-8) and d["dy_m"] == pytest.approx(0.02, abs=1e-8)
+    assert d["dtheta_rad"] == pytest.approx(1.5, abs=1e-8)
+    # and an independent tight slide: the solve (exact across the rim) meets its 1e-9 tolerance
+    tight = tj.slide(tj.disk(0.05, 0.1), tj.Surface(0.25), [tw["vx_m_s"], tw["vy_m_s"], tw["omega_rad_s"]], rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(tight.displacement), [0.1, 0.02, 1.5], atol=1e-9)
 
 
 def test_solve_reports_failure_in_its_exit_status(capsys):

@@ -65,14 +65,17 @@ def test_mirror_and_scaling_symmetry():
 def test_table_batch_converges_everywhere_and_round_trips(body):
     targets = _targets_axisymmetric(600, seed=1)
     targets[3] = [0.4, 0.1, 9.0]  # keep the range d <= 0.5 m, |alpha| <= 10
-    res = tj.solve_slide(body, SURF, targets, method="table")
-    assert bool(jnp.all(res.converged))
-    assert int(jnp.max(res.iterations)) < 40
-    tw = np.asarray(res.twist0)
-    for j in range(0, 600, 20):  # independent check by direct integration
-        d = _direct(body, SURF, tw[j])
-        assert np.hypot(*(d[:2] - targets[j, :2])) <= 1e-7
-        assert abs(d[2] - targets[j, 2]) <= 1e-6
+    # torque scale 2: pure translation is a degenerate stable direction (h ~ psi^3), where
+    # the table is the slow manifold of its ODEs (the same compiled programs serve both)
+    for surface, stride in [(SURF, 20), (tj.Surface(0.25, torque_scale=2.0), 60)]:
+        res = tj.solve_slide(body, surface, targets, method="table")
+        assert bool(jnp.all(res.converged))
+        assert int(jnp.max(res.iterations)) < 40
+        tw = np.asarray(res.twist0)
+        for j in range(0, 600, stride):  # independent check by direct integration
+            d = _direct(body, surface, tw[j])
+            assert np.hypot(*(d[:2] - targets[j, :2])) <= 1e-7
+            assert abs(d[2] - targets[j, 2]) <= 1e-6
 
 
 def test_thesis_bisection_reaches_its_tolerance_and_agrees_with_the_ratio_method():

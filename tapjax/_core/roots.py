@@ -7,6 +7,8 @@
   saves;
 * :func:`damped_newton` -- Newton with a backtracking line search for square systems,
   the Jacobian by forward-mode autodiff;
+* :func:`crossing_step` -- the step length that lands an adaptive integration on a level
+  crossing (where its right-hand side is not smooth) instead of stepping over it;
 * :func:`implicit_root` -- attaches derivatives from the implicit function theorem to a
   root found by any of them (or by anything else): the iterations are never
   differentiated.
@@ -22,7 +24,7 @@ from jax.custom_derivatives import SymbolicZero
 
 from .safe_math import safe_norm
 
-__all__ = ["bisect", "safeguarded_newton", "illinois", "damped_newton", "implicit_root"]
+__all__ = ["bisect", "safeguarded_newton", "illinois", "damped_newton", "crossing_step", "implicit_root"]
 
 
 def bisect(below, lo, hi, steps):
@@ -155,6 +157,32 @@ def damped_newton(fun, z0, scale, accept, max_iter, aux0, max_halvings=8):
           jnp.asarray(False))
     z, f, _, aux, it, ev, stalled = jax.lax.while_loop(cond, body, c0)
     return z, f, aux, it - 1, ev, stalled
+
+
+def crossing_step(c0, c1, h, eps):
+    """Landing an adaptive step on the first of several level crossings.
+
+    ``c0`` and ``c1`` (shape ``(K,)``, or scalars) are level functions at the start and
+    at the end of a trial step of length ``h > 0``; level ``i`` lies where ``c_i = 0``.
+    A level is *stepped over* when the step starts more than ``eps`` from it
+    (``|c0_i| > eps``) and ends on its far side (``sign(c0_i) c1_i < 0``).  Returns
+    ``(over, h_land)``: ``over`` (bool) says some level was stepped over -- the caller
+    rejects the trial step -- and ``h_land`` (``0 < h_land < h`` when ``over``, else
+    ``h``) is the step length to the nearest such crossing by linear interpolation, aimed
+    ``eps / 2`` short of it.  Retrying with ``h_land`` is false position on the step
+    length: each overshoot shortens the step, and a step that ends short of the level
+    (within ``eps`` or not) is accepted, so the integration arrives within ``eps`` of the
+    level in a few tries, never beyond it, and then crosses it from there (a step that
+    starts within ``eps`` of a level is not stopped by it).  Plain ``jax.numpy``; callers
+    stop gradients through step lengths.
+    """
+    c0, c1 = jnp.atleast_1d(c0), jnp.atleast_1d(c1)
+    side = jnp.sign(c0)
+    crossed = (jnp.abs(c0) > eps) & (side * c1 < 0)
+    a0, a1 = jnp.abs(c0), jnp.abs(c1)
+    frac = (a0 - 0.5 * eps) / jnp.where(crossed, a0 + a1, 1.0)
+    frac = jnp.where(crossed, jnp.clip(frac, 0.0, 1.0), 1.0)
+    return jnp.any(crossed), h * jnp.min(frac)
 
 
 def implicit_root(residual, x, params, *, elementwise=False):

@@ -17,7 +17,13 @@ spin).  The *ratio method* therefore solves the one monotone equation
 by safeguarded Newton (bisection bracket, derivative by forward mode through the
 integration) and sets ``r`` by the scaling law.  Every target has exactly one
 solution; pure translation (``psi = 0``), pure rotation (``psi = pi/2``) and negative
-rotations (mirror symmetry) included.  ``method="table"`` (or ``table=``) runs the same
+rotations (mirror symmetry) included.  The slides are those of the exact reduced
+integration (:func:`tapjax._sliding.reduced.reduced_slide`), which lands its steps on
+the directions where the instantaneous centre crosses a rim instead of stepping over
+them: there the loads have an infinite slope, a straddling Runge-Kutta step errs by far
+more than its error estimate says, and ``G`` -- and the final slide, in another frame --
+would carry errors of up to ~1e-7 rad that no Newton iteration can remove (rings and
+annuli at torque scales above 1 failed on 5-15 % of random targets that way).  ``method="table"`` (or ``table=``) runs the same
 solve on the one-variable table (:func:`tapjax.axisymmetric_table`).  The thesis's own
 rectangle-elimination bisection (Fig. 2.7) is :func:`thesis_bisection`.
 
@@ -51,6 +57,7 @@ from .._geometry.body import check_body
 from .derivatives import differentiable_slide
 from .friction import friction_wrench
 from .integrator import DEFAULT_MAX_STEPS, DEFAULT_RTOL, DEFAULT_S_MAX, SlideOptions, slide_raw
+from .reduced import differentiable_reduced_slide, reduced_slide
 from .slide import check_surface, check_table
 from .table import axisymmetric_table, check_tabulable, table_slide
 from .bisection import thesis_bisection
@@ -71,8 +78,14 @@ class SolveResult:
     twist0 : ``(vx, vy, omega)`` **world-frame** initial twist [m/s, m/s, rad/s]
         (``twist0_body`` gives it in the body frame at ``theta0``).
     status : :data:`tapjax.RESULTS` code; ``converged`` (``status == 0``) only when the
-        slide from ``twist0`` (integrated again at the end) reaches the target within the
-        tolerance and converged itself.
+        slide from ``twist0`` reaches the target within the tolerance and converged
+        itself.  That final slide is integrated again at the end, or is the solver's own
+        last evaluation at ``twist0`` (the same integration): Newton's last point, or for
+        disks, rings and annuli the last unit slide of the ratio method scaled to
+        ``twist0`` by the exact symmetries (trajectory scaling, rotation, mirror).  For
+        those bodies the forward model is the exact reduced slide
+        (:func:`tapjax._sliding.reduced.reduced_slide`), which never steps over the
+        directions where the instantaneous centre crosses a rim.
     residual : ``slide(twist0).displacement - target`` [m, m, rad] of that final slide.
     iterations : iterations of the solver (outer iterations for the practical method).
     evaluations : forward integrations spent (a Jacobian evaluation counts as one).
@@ -122,10 +135,14 @@ class SolveOptions:
 
 
 def _ratio_solve(unit_fn, k, target, max_iter, rough=False):
-    """Twist of the ratio method given ``unit_fn(psi) -> (X, Theta)`` (a slide of unit
-    ``r``).  Returns ``(twist, iterations, done)``.  ``rough=True`` (starting guesses)
-    solves to 1e-6 rad by derivative-free false position instead of Newton to rounding:
-    no forward derivative of the slide, a third of the compiled size."""
+    """Twist of the ratio method given ``unit_fn(psi) -> (X, Theta, status)`` (a slide of
+    unit ``r`` from ``(cos psi, 0, sin psi / k)``).  Returns ``(twist, iterations, done,
+    (displacement, status))``: the last pair is the slide from ``twist`` -- the last unit
+    slide evaluated (at the returned ``psi``), scaled by ``r^2`` and turned to the
+    target's direction by the exact symmetries of axisymmetric slides -- and its status.
+    ``rough=True`` (starting guesses) solves to 1e-6 rad by derivative-free false
+    position instead of Newton to rounding: no forward derivative of the slide, a third
+    of the compiled size."""
     dtype = target.dtype
     dist = safe_norm(target[:2])
     alpha = jnp.abs(target[2])
@@ -133,8 +150,8 @@ def _ratio_solve(unit_fn, k, target, max_iter, rough=False):
     rho_t = jnp.where((dist == 0) & (alpha == 0), jnp.pi / 2, jnp.arctan2(dist, k * alpha))
 
     def angle(psi):
-        x, th = unit_fn(psi)
-        return jnp.arctan2(x, k * th), (x, th)
+        x, th, st = unit_fn(psi)
+        return jnp.arctan2(x, k * th), (x, th, st)
 
     def g_and_dg(psi):
         a, da, aux = jax.jvp(angle, (psi,), (jnp.ones_like(psi),), has_aux=True)
@@ -142,6 +159,7 @@ def _ratio_solve(unit_fn, k, target, max_iter, rough=False):
 
     half_pi = jnp.asarray(jnp.pi / 2, dtype)
     zero = jnp.zeros((), dtype)
+    aux0 = (zero, zero, jnp.asarray(RESULTS.converged, jnp.int32))
     if rough:
         # G(0) = pi/2 - rho_t and G(pi/2) = -rho_t exactly (no rotation at psi = 0, no
         # translation at psi = pi/2)
@@ -149,26 +167,32 @@ def _ratio_solve(unit_fn, k, target, max_iter, rough=False):
             a, aux = angle(p)
             return a - rho_t, aux
 
-        psi, (x1, th1) = illinois(g_aux, zero, half_pi, half_pi - rho_t, -rho_t, max_iter, 1e-6, (zero, zero))
+        psi, (x1, th1, st1) = illinois(g_aux, zero, half_pi, half_pi - rho_t, -rho_t, max_iter, 1e-6, aux0)
         it, done = jnp.asarray(max_iter), jnp.asarray(True)
     else:
         # pure translation and pure rotation start (and end) exactly at psi = 0 and pi/2
         psi0 = jnp.where(alpha == 0, 0.0, jnp.where(dist == 0, half_pi, jnp.clip(half_pi - rho_t, 0.0, half_pi)))
-        psi, (x1, th1), it, done = safeguarded_newton(g_and_dg, psi0, zero, half_pi, max_iter, (zero, zero))
+        psi, (x1, th1, st1), it, done = safeguarded_newton(g_and_dg, psi0, zero, half_pi, max_iter, aux0)
     r2 = (dist * x1 + k * k * alpha * th1) / (x1 * x1 + k * k * th1 * th1)
     r = jnp.sqrt(jnp.maximum(r2, 0.0))
     unit_d = jnp.where(dist > 0, target[:2] / jnp.where(dist > 0, dist, 1.0), jnp.array([1.0, 0.0], dtype))
     cos_psi = jnp.where(psi == half_pi, 0.0, jnp.cos(psi))  # exactly zero for pure spin
     twist = jnp.concatenate([r * cos_psi * unit_d, (jnp.sign(target[2]) * r * jnp.sin(psi) / k)[None]])
     moving = (dist > 0) | (alpha > 0)
-    return jnp.where(moving, twist, 0.0), it, done | ~moving
+    disp = jnp.concatenate([r2 * x1 * unit_d, (jnp.sign(target[2]) * r2 * th1)[None]])
+    return jnp.where(moving, twist, 0.0), it, done | ~moving, (jnp.where(moving, disp, 0.0), st1)
 
 
 def _direct_unit(body, surface, k, opts):
+    """``psi -> (X, Theta, status)`` by the exact reduced slide (:func:`.reduced.reduced_slide`:
+    the rims are never stepped over, so ``G`` is as accurate and as smooth in ``psi`` as
+    the integration tolerance makes it, with the instantaneous centre crossing a rim or
+    not)."""
+
     def unit(psi):
         tw = jnp.stack([jnp.cos(psi), jnp.zeros_like(psi), jnp.sin(psi) / k])
-        d = slide_raw(body, surface, tw, jnp.zeros_like(psi), opts)[0]
-        return d[0], d[2]
+        d, _, st, _ = reduced_slide(body, surface, tw, jnp.zeros_like(psi), opts)
+        return d[0], d[2], st
 
     return unit
 
@@ -177,7 +201,7 @@ def _table_unit(table):
     def unit(psi):
         tw = jnp.stack([jnp.cos(psi), jnp.zeros_like(psi), jnp.sin(psi) / table.k])
         d = table_slide(table, tw)[0]
-        return d[0], d[2]
+        return d[0], d[2], jnp.asarray(RESULTS.converged, jnp.int32)
 
     return unit
 
@@ -275,8 +299,9 @@ def _solve_core(body, surface, target, theta0, method, sopts, opts):
     tol, max_iter = sopts.tol, sopts.max_iter
     if body.is_axisymmetric:
         k = body.radius_of_gyration.astype(target.dtype)
-        twist, it, _ = _ratio_solve(_direct_unit(body, surface, k, opts), k, target, max_iter)
-        return twist, it, it + 1, None
+        # the final slide is the last one Newton evaluated (at the returned direction)
+        twist, it, _, (disp, st) = _ratio_solve(_direct_unit(body, surface, k, opts), k, target, max_iter)
+        return twist, it, it, (disp - target, st)
     if method == "practical":
         return _practical(body, surface, target, theta0, tol, max_iter, 20, opts) + (None,)
     ev = jnp.asarray(0)
@@ -301,9 +326,18 @@ def _solve_core(body, surface, target, theta0, method, sopts, opts):
 # ------------------------------------------------------------- implicit derivatives
 
 
+def _slide_fn(body):
+    """The forward model of the solvers for ``body``: the exact reduced slide for
+    axisymmetric bodies (the same mechanics, integrated without stepping over a rim),
+    the integrator's slide otherwise; ``(raw, differentiable)``."""
+    if body.is_axisymmetric:
+        return reduced_slide, differentiable_reduced_slide
+    return slide_raw, differentiable_slide
+
+
 def _slide_residual(twist, params):
     body, surface, theta0, target, opts = params
-    return differentiable_slide((body, surface, twist, theta0, opts))[0] - target
+    return _slide_fn(body)[1]((body, surface, twist, theta0, opts))[0] - target
 
 
 def _table_residual(twist, params):
@@ -328,7 +362,7 @@ def _finish(body, surface, target, theta0, twist, it, ev, sopts, opts, final=Non
     sg = jax.lax.stop_gradient
     twist = implicit_root(_slide_residual, twist, (body, surface, theta0, target, opts))
     if final is None:
-        d, _, st, _ = slide_raw(sg(body), sg(surface), sg(twist), sg(theta0), opts)
+        d, _, st, _ = _slide_fn(body)[0](sg(body), sg(surface), sg(twist), sg(theta0), opts)
         resid, ev = sg(d - target), ev + 1
     else:
         resid, st = sg(final[0]), final[1]
@@ -351,7 +385,7 @@ def _solve_table_traced(table, target, theta0, sopts):
     sg = jax.lax.stop_gradient
     valid = jnp.all(jnp.isfinite(target))
     t_safe = jnp.where(valid, sg(target), jnp.zeros_like(target))
-    twist, it, _ = _ratio_solve(_table_unit(sg(table)), sg(table.k), t_safe, sopts.max_iter)
+    twist, it = _ratio_solve(_table_unit(sg(table)), sg(table.k), t_safe, sopts.max_iter)[:2]
     twist = implicit_root(_table_residual, twist, (table, target))
     d = table_slide(sg(table), sg(twist))[0]
     resid = sg(d - target)

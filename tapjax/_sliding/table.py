@@ -36,6 +36,7 @@ __all__ = ["AxisymmetricTable", "axisymmetric_table", "table_slide", "check_tabu
 
 TABLE_NODES = 97  # per segment
 TABLE_RTOL = 1e-12
+SLOW_ZONE = 1e-6  # |h| / p below which the table is the slow manifold (around the stable direction)
 
 
 @pytree_dataclass
@@ -126,7 +127,11 @@ def axisymmetric_table(body, surface, nodes: int = TABLE_NODES, rtol=TABLE_RTOL)
 
     Measured accuracy against tight direct integration: about 2e-8 relative at torque
     scales 1 to 1.3, up to 5e-7 near pure spin for torque scales without an
-    eigendirection (``tests/test_axisymmetric_table.py``).
+    eigendirection (``tests/test_axisymmetric_table.py``).  Around the stable direction,
+    where the ODEs are stiff (``|h| <= SLOW_ZONE p``: a thin zone, except near torque
+    scale 2, where pure translation is a degenerate stable direction and the zone reaches
+    a few hundredths of a radian), the table is their slow manifold (accurate to about
+    1e-12); the construction then takes longer (about 0.1 s) but converges.
     """
     check_tabulable(body)
     if not isinstance(surface, Surface):
@@ -185,27 +190,45 @@ def _build_raw(body, surface, rtol, nodes):
 # ends) these ODEs are contracting (perturbations decay like |psi - s|^(-2p/|h'|)), so a
 # single adaptive pass in each direction gives the whole table to the integrator's
 # tolerance -- a few thousand load evaluations instead of hundreds of slides.
+#
+# Contraction is also stiffness: the relaxation length in psi is sigma = |h| / (2p).  Where
+# h vanishes to first order at s, sigma grows linearly away from s and explicit steps cost
+# little; at torque scale 2 exactly the stable end s = 0 (pure translation) is degenerate,
+# h ~ -c psi^3 (the far-field loads of every axisymmetric body give B(inf) ~ 1 - tau_s/2),
+# and near it (|tau_s - 2| below about 1e-3) explicit steps of length ~sigma ~ psi^3 would
+# need millions of steps (the passes ran out of steps: status max_steps).  So around s,
+# while |h| <= SLOW_ZONE p, the table is the slow manifold of the ODEs instead (values to
+# O(sigma^2) ~ 1e-12, see _slow_manifold) and the passes start at the edges of that zone;
+# at the invariant directions themselves the same formulas are the exact closed forms.
 
 
-def _psi_fixed(body, surface, k, s):
-    """Values and slopes of ``(X, Theta, T)`` at an invariant direction ``s`` (h(s) = 0):
-    the ODEs differentiated once there, ``X'(h' - 2p) = 2p'X + sin s`` etc."""
-    p, dp, dh = reduced_rates(body, surface, k, s)
-    val = jnp.stack([jnp.cos(s) / (2 * p), jnp.sin(s) / (2 * k * p), 1.0 / p])
-    der = jnp.stack([(2 * dp * val[0] + jnp.sin(s)) / (dh - 2 * p),
-                     (2 * dp * val[1] - jnp.cos(s) / k) / (dh - 2 * p),
-                     dp * val[2] / (dh - p)])
-    return val, der
+def _slow_manifold(k, q, p, h, dp, dh):
+    """Values and slopes of ``(X, Theta, T)`` on the slow manifold of the table ODEs
+    ``h y' = lambda p y - c`` (``c = cos, sin/k, 1``; ``lambda = 2, 2, 1``) at ``q``, from
+    ``p, h`` and their ``psi``-derivatives there.  With ``y0 = c / (lambda p)`` the ODE
+    reads ``y = y0 + h y' / (lambda p)``; differentiated, ``y' (1 - h' / (lambda p)) =
+    y0' + O(h)``: ``y' = y0' / (1 - h'/(lambda p))``, then ``y``.  Exact at an invariant
+    direction (``h = 0``: ``X = cos/(2p)``, ``X' (h' - 2p) = 2p'X + sin`` etc.); inside the
+    slow zone (``|h| <= SLOW_ZONE p``) the values are accurate to ``O((h/p)^2)``, the
+    slopes to ``O(h/p)``."""
+    lam = jnp.asarray([2.0, 2.0, 1.0], p.dtype)
+    c = jnp.stack([jnp.cos(q), jnp.sin(q) / k, jnp.ones_like(q)])
+    dc = jnp.stack([-jnp.sin(q), jnp.cos(q) / k, jnp.zeros_like(q)])
+    y0 = c / (lam * p)
+    d0 = (dc - c * dp / p) / (lam * p)
+    der = d0 / (1.0 - dh / (lam * p))
+    return y0 + h * der / (lam * p), der
 
 
 def _stable_direction(body, surface, k, grid=512):
     """The direction ``s`` where the reduced flow ``dpsi/dt = h/r`` ends, and whether the
     sign structure of ``h`` on ``(0, pi/2)`` is one this table handles (at most one
     interior sign change, from + to -).  An interior ``s`` is found by bisection, with
-    derivatives by the implicit function theorem on ``h(s) = 0``."""
+    derivatives by the implicit function theorem on ``h(s) = 0``.  Also returns the grid
+    and ``(p, h)`` on it."""
     dtype = k.dtype
     g = (jnp.arange(grid, dtype=dtype) + 0.5) * (jnp.pi / 2 / grid)
-    h = jax.vmap(lambda q: reduced_ph(body, surface, k, q)[1])(g)
+    pg, h = jax.vmap(lambda q: reduced_ph(body, surface, k, q))(g)
     down = (h[:-1] > 0) & (h[1:] <= 0)
     up = (h[:-1] < 0) & (h[1:] >= 0)
     n_down = jnp.sum(down)
@@ -219,18 +242,54 @@ def _stable_direction(body, surface, k, grid=512):
 
     interior = implicit_root(residual, 0.5 * (lo + hi), (body, surface))
     end = jnp.where(h[grid // 2] > 0, jnp.pi / 2, 0.0).astype(dtype)
-    return jnp.where(n_down == 1, interior, end), ok
+    return jnp.where(n_down == 1, interior, end), ok, (g, pg, h)
+
+
+def _slow_zone(body, surface, k, s, grid_values):
+    """``(lo, hi)`` around the stable direction ``s``: where ``|h| <= SLOW_ZONE p``
+    (located on the grid of :func:`_stable_direction`, then by bisection of both edges at
+    once; 0 or pi/2 where that side is stiff to its end).  Not differentiated (the zone
+    only decides where the slow manifold is used)."""
+    body, surface, s, (g, pg, hg) = jax.lax.stop_gradient((body, surface, s, grid_values))
+    dtype, grid = g.dtype, g.shape[0]
+    soft = jnp.abs(hg) > SLOW_ZONE * jnp.abs(pg)
+    above, below = soft & (g > s), soft & (g < s)
+    i_hi = jnp.argmax(above)  # first soft grid point above s
+    i_lo = grid - 1 - jnp.argmax(below[::-1])  # last soft grid point below s
+    # both edges as one bisection: on [a, b] the predicate is True at a (edge = b side)
+    a = jnp.stack([jnp.maximum(s, jnp.where(i_hi > 0, g[jnp.maximum(i_hi - 1, 0)], 0.0)), g[i_lo]])
+    b = jnp.stack([g[i_hi], jnp.minimum(s, jnp.where(i_lo < grid - 1, g[jnp.minimum(i_lo + 1, grid - 1)],
+                                                     jnp.pi / 2))])
+    want_stiff = jnp.array([True, False])
+
+    def below_edge(q):
+        p, h = jax.vmap(lambda x: reduced_ph(body, surface, k, x))(q)
+        return (jnp.abs(h) <= SLOW_ZONE * jnp.abs(p)) == want_stiff
+
+    lo_b, hi_b = bisect(below_edge, a, b, 64)
+    hi = jnp.where(jnp.any(above), hi_b[0], jnp.pi / 2).astype(dtype)
+    lo = jnp.where(jnp.any(below), lo_b[1], 0.0).astype(dtype)
+    return jnp.minimum(lo, s), jnp.maximum(hi, s)
 
 
 def _psi_integration(body, surface, k, nodes, rtol, max_steps=20000):
     """``(X, Theta, T)``, their slopes at the ascending ``nodes`` (first 0, last pi/2) and
-    a status, by adaptive Dormand-Prince passes outward from the stable direction."""
+    a status, by adaptive Dormand-Prince passes outward from the stable direction (from
+    the edges of its slow zone, inside which the slow manifold gives them)."""
     dtype = k.dtype
-    s, ok_struct = _stable_direction(body, surface, k)
-    # the closed forms at the three invariant directions, in one evaluation
-    y3, d3 = jax.vmap(lambda q: _psi_fixed(body, surface, k, q))(
-        jnp.stack([s, jnp.zeros((), dtype), jnp.asarray(jnp.pi / 2, dtype)]))
-    (y_s, y_0, y_1), (d_s, d_0, d_1) = y3, d3
+    s, ok_struct, grid_values = _stable_direction(body, surface, k)
+    zone_lo, zone_hi = _slow_zone(body, surface, k, s, grid_values)
+    inner = nodes[1:-1]
+    # p, h and their slopes -- at the invariant directions s, 0, pi/2, at the edges of the
+    # slow zone and at the inner nodes -- in one evaluation; the slow manifold there
+    pts = jnp.concatenate([jnp.stack([s, jnp.zeros((), dtype), jnp.asarray(jnp.pi / 2, dtype), zone_hi, zone_lo]),
+                           inner])
+    (p_all, h_all), (dp_all, dh_all) = jax.vmap(
+        lambda q: jax.jvp(lambda x: reduced_ph(body, surface, k, x), (q,), (jnp.ones_like(q),)))(pts)
+    y_sm, d_sm = jax.vmap(lambda *a: _slow_manifold(k, *a))(pts, p_all, jnp.where(jnp.arange(pts.shape[0]) < 3, 0.0,
+                                                                                 h_all), dp_all, dh_all)
+    (y_s, y_0, y_1), (d_s, d_0, d_1) = y_sm[:3], d_sm[:3]
+    starts = y_sm[3:5]
     yref = jnp.stack([y_0[0], y_1[1], jnp.maximum(y_0[2], y_1[2])])
 
     def rhs(q, y):
@@ -266,19 +325,28 @@ def _psi_integration(body, surface, k, nodes, rtol, max_steps=20000):
         q, y, hs, n = jax.lax.while_loop(cond, body_fn, (q0, y0, hs0, n0))
         return (q, y, jnp.maximum(hs, 1e-6), n), (y, q == target)
 
-    def sweep(targets):
-        c0 = (s, y_s, jnp.asarray(1e-3, dtype), jnp.asarray(0))
+    def sweep(start, y_start, targets):
+        c0 = (start, y_start, jnp.asarray(1e-3, dtype), jnp.asarray(0))
         return jax.lax.scan(advance, c0, targets)[1]
 
-    inner = nodes[1:-1]
-    # the passes up and down from s, as two lanes of one integration
-    ys, oks = jax.vmap(sweep)(jnp.stack([jnp.maximum(inner, s), jnp.minimum(inner, s)[::-1]]))
+    # the passes up and down from the edges of the slow zone, as two lanes of one integration
+    ys, oks = jax.vmap(sweep)(jnp.stack([zone_hi, zone_lo]), starts,
+                              jnp.stack([jnp.maximum(inner, zone_hi), jnp.minimum(inner, zone_lo)[::-1]]))
     y_up, ok_up = ys[0], oks[0]
     y_dn, ok_dn = ys[1][::-1], oks[1][::-1]
     above = (inner >= s)[:, None]
     y_in = jnp.where(above, y_up, y_dn)
     ok_in = jnp.where(above[:, 0], ok_up, ok_dn)
-    d_in = jax.vmap(rhs)(inner, y_in)
+    p_in, h_in = p_all[5:], h_all[5:]
+    num = jnp.stack([2 * p_in * y_in[:, 0] - jnp.cos(inner), 2 * p_in * y_in[:, 1] - jnp.sin(inner) / k,
+                     p_in * y_in[:, 2] - 1.0], axis=1)
+    near = (jnp.abs(h_in) <= 1e-8 * jnp.abs(p_in))[:, None]
+    d_in = jnp.where(near, d_s, num / jnp.where(near, 1.0, h_in[:, None]))
+    # inside the slow zone: the slow manifold
+    in_zone = (inner > zone_lo) & (inner < zone_hi)
+    y_in = jnp.where(in_zone[:, None], y_sm[5:], y_in)
+    d_in = jnp.where(in_zone[:, None], d_sm[5:], d_in)
+    ok_in = ok_in | in_zone
     vals = jnp.concatenate([y_0[None], y_in, y_1[None]])
     slopes = jnp.concatenate([d_0[None], d_in, d_1[None]])
     finite = jnp.all(jnp.isfinite(vals)) & jnp.all(jnp.isfinite(slopes))
