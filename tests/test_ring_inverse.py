@@ -9,8 +9,6 @@ import pytest
 from scipy import integrate, special
 
 import tapjax as tj
-from tapjax._sliding.integrator import SlideOptions
-from tapjax._sliding.reduced import reduced_slide
 
 R = 0.03
 RING = tj.ring(R, 0.1)
@@ -64,10 +62,12 @@ def _ring_reference(torque_scale, psi0, rtol=1e-13):
 
 @jax.jit
 def _ring_slides(twists, torque_scales):
-    """Reduced (exact) ring slides, one surface per twist: ``(displacement, duration,
-    status)``; one compiled program serves every test here (8 twists)."""
+    """Ring slides (``tapjax.slide`` at its default tolerance), one surface per twist:
+    ``(displacement, duration, status)``; one compiled program serves every test here
+    (8 twists)."""
     def one(tw, ts):
-        return reduced_slide(RING, tj.Surface(MU, G, ts), tw, 0.0, SlideOptions())[:3]
+        r = tj.slide(RING, tj.Surface(MU, G, ts), tw)
+        return r.displacement, r.duration, r.status
 
     return jax.vmap(one)(twists, torque_scales)
 
@@ -76,7 +76,7 @@ def test_ring_slides_across_and_onto_the_rim_agree_with_an_independent_reference
     """At torque scale 3 the ratio q = v/(R omega) grows through 1 (the balance is
     negative at q = 1): slides started inside the rim cross it in finite time, where the
     loads have an infinite slope; at torque scale 1 the rim is the eigendirection (the
-    ICR ends on the ring).  The reduced slide meets the reference to about its tolerance
+    ICR ends on the ring).  The slide meets the reference to about its tolerance
     in both regimes, started before, on and just after the rim."""
     rim = np.pi / 4
     for ts in (1.0, 3.0):  # the mechanics behind the cases: the balance at q = 1
@@ -97,7 +97,7 @@ def test_ring_slides_across_and_onto_the_rim_agree_with_an_independent_reference
         assert abs(d[i, 2] / thr - 1) < 2e-9, (p, ts, d[i, 2] / thr - 1)
 
 
-def test_reduced_slide_closed_forms_and_symmetries():
+def test_ring_slide_closed_forms_and_symmetries():
     """Pure translation and pure spin are constant decelerations (thesis Eqs. 2.26-2.27);
     displacements scale with |twist|^2 and follow the initial velocity; spin is odd."""
     w = np.array([0.3, 0.4, 12.0])

@@ -32,6 +32,27 @@ then good to ``rtol`` and the slow last approach of the direction to its limit (
 ``n`` constant, the right-hand sides are then polynomials in ``u``, and the closed forms
 (``x_f = v0^2/(2 mu g)``, ``t_f = v0/(mu g)``, Eqs. 2.26-2.27) come out to rounding.
 
+Rims.  Where the instantaneous centre of an axisymmetric body crosses a rim of radius
+``R_i`` (``|v| = R_i |omega|``, the energy-plane direction ``tan psi_i = k / R_i``) the
+loads are continuous but not smooth: for a ring, with ``q = |v| / (R |omega|)``,
+
+.. math::  f(q) \approx \tfrac{2}{\pi}\bigl(1 + \tfrac{1}{2}(q - 1)\ln\tfrac{1}{|q - 1|}\bigr), \qquad
+           t(q) \approx \tfrac{2}{\pi}\bigl(1 - \tfrac{1}{2}(q - 1)\ln\tfrac{1}{|q - 1|}\bigr)
+
+to leading order on both sides (an infinite slope, no jump); a disk or an annulus, an
+integral of rings over the radius, has the milder ``(q - 1)^2 ln|q - 1|``.  The direction
+passes the rim at a finite rate (it is ``C^1`` there, with a log-singular second
+derivative), unless the rim is the eigendirection itself.  A Runge-Kutta step straddling
+such a point errs by ``O(h^2 ln h)`` (``h^3 ln h``) while its embedded estimate, which
+assumes a smooth solution, can be small by accident: such steps were accepted with
+errors hundreds of times the tolerance (rings at rtol 1e-10: up to ~1e-8 relative).  So
+the integration never steps over a rim: a trial step that would cross one is rejected
+and retried with the length that lands it just short of it
+(:func:`tapjax._core.roots.crossing_step`, within ``RIM_LANDING`` rad), the next step
+starts there with a short first step (``RIM_FIRST_STEP``), and every step sees a
+one-sided smooth solution whose error estimate is reliable.  Other bodies have no rims
+(their programs are unchanged).
+
 Discrete supports can pivot about a support point; :mod:`.pivot` detects and completes
 that in closed form.  The adaptive loop is a ``lax.while_loop`` (forward-mode
 differentiable); :mod:`.derivatives` adds reverse mode.  The options (tolerance, step
@@ -44,6 +65,7 @@ import jax
 import jax.numpy as jnp
 
 from .._core.ode import rk_step
+from .._core.roots import crossing_step
 from .._core.pytree import pytree_dataclass, set_fields
 from .._core.safe_math import safe_hypot, safe_norm
 from .._core.status import RESULTS, first_failure
@@ -52,11 +74,15 @@ from .friction import world_wrench
 from .pivot import pivot_finish, pivot_state
 
 __all__ = ["SlideOptions", "slide_raw", "Problem", "Stepper", "integrate", "rest", "lane_problem", "lane_result",
-           "DEFAULT_RTOL", "DEFAULT_MAX_STEPS", "DEFAULT_S_MAX", "inputs_valid", "status_of"]
+           "DEFAULT_RTOL", "DEFAULT_MAX_STEPS", "DEFAULT_S_MAX", "inputs_valid", "status_of", "rim_directions",
+           "RIM_LANDING"]
 
 DEFAULT_RTOL = 1e-10
 DEFAULT_MAX_STEPS = 4096
 DEFAULT_S_MAX = 18.0
+RIM_LANDING = 1e-11  # rad: steps end at most this far short of a rim direction
+RIM_FIRST_STEP = 1e-8  # the first step from a rim, relative to u
+RIM_NEAR = 0.05  # rad: a slide that starts this close to a rim direction starts with RIM_FIRST_STEP
 
 
 @pytree_dataclass
@@ -129,6 +155,8 @@ class Problem:
         self.n0 = jnp.where(moving, w0 / jnp.where(moving, r0, 1.0), jnp.array([1.0, 0.0, 0.0], dtype))
         self.theta0 = theta0
         self.support = body.support_points()
+        # energy-plane directions of the rims (axisymmetric bodies), None otherwise
+        self.rims = rim_directions(body, k) if body.is_axisymmetric else None
         self.u_end = jnp.exp(-opts.s_max).astype(dtype)
         self.pivot_eps = jnp.maximum(1e3 * opts.rtol, 1e-12).astype(dtype)
         self.y0 = jnp.concatenate([self.n0, jnp.zeros(2, dtype), theta0[None], jnp.zeros(1, dtype)])
@@ -140,6 +168,16 @@ class Problem:
         length = jnp.where(self.moving, self.r0 * self.r0 * jnp.abs(inv_p0), 1.0)
         tscale = jnp.where(self.moving, self.r0 * jnp.abs(inv_p0), 1.0)
         return jnp.stack([1.0, 1.0, 1.0, length, length, length / self.k, tscale]).astype(self.dtype)
+
+    def rim_levels(self, y):
+        """``sin(psi - psi_i)`` per rim ``i`` for the direction ``y[:3]`` (``psi`` the
+        angle of ``(|v|, k |omega|)``): zero where the instantaneous centre is on rim ``i``."""
+        n = y[:3] / safe_norm(y[:3])
+        speed, spin = safe_hypot(n[0], n[1]), jnp.abs(n[2])
+        return spin * jnp.cos(self.rims) - speed * jnp.sin(self.rims)
+
+    def on_rim(self, y):
+        return jnp.any(jnp.abs(self.rim_levels(y)) <= RIM_LANDING)
 
     def rhs(self, u, y):
         """``dy/du`` and the dissipation rate ``p``."""
@@ -187,12 +225,20 @@ class Stepper:
         stick = pivot_state(self.prob, u, y)[0]
         return jnp.any(stick), jnp.argmax(stick)
 
+    def near_rim(self, y):
+        """Whether the next step starts on (or, at the start, near) a rim: it is then
+        short (``RIM_FIRST_STEP``; see the module docstring)."""
+        if self.prob.rims is None:
+            return jnp.asarray(False)
+        return jnp.any(jnp.abs(self.prob.rim_levels(y)) < RIM_NEAR)
+
     def init(self):
         prob, dtype = self.prob, self.prob.dtype
         u0 = jnp.asarray(1.0, dtype)
         piv0, j0 = self.pivot_of(u0, prob.y0)
         c0 = (u0, prob.y0, self.h0, jnp.asarray(jnp.inf, dtype), piv0, j0, jnp.asarray(0), jnp.asarray(0),
-              jnp.ones(7, dtype), jnp.ones((), dtype), jnp.zeros_like(prob.y0), jnp.asarray(False))
+              jnp.ones(7, dtype), jnp.ones((), dtype), jnp.zeros_like(prob.y0), jnp.asarray(False),
+              self.near_rim(prob.y0))
         if self.record:
             bu = jnp.full((self.record,), u0)
             by = jnp.broadcast_to(prob.y0, (self.record, prob.y0.shape[0]))
@@ -207,12 +253,15 @@ class Stepper:
 
     def step(self, c):
         prob, rtol, u_end, record = self.prob, self.opts.rtol, self.prob.u_end, self.record
-        u, y, h, pmin, piv, jpiv, n_acc, n_tot, scale, p_last, k0, _ = c[:12]
+        u, y, h, pmin, piv, jpiv, n_acc, n_tot, scale, p_last, k0, _, fresh = c[:13]
         # FSAL: the first stage at (u, y) is the previous step's last (or, after a
         # rejected step, this point's first).  The loop's first pass is a step of size
         # 0, which evaluates every stage at the start: its last stage primes k0 (and
         # the start's dissipation rate sets the error scales); it is not counted.
         prime = n_tot == 0
+        rims = prob.rims is not None
+        if rims:  # the first step away from a rim starts small (a log-singular start)
+            h = jnp.where(fresh, jnp.minimum(h, RIM_FIRST_STEP * u), h)
         h = jax.lax.stop_gradient(jnp.where(prime, 0.0, jnp.minimum(h, u - u_end)))
         y1, err, ps, ks = rk_step(prob.rhs, u, y, -h, (k0, p_last))
         scale = jnp.where(prime, prob.error_scale(ps[6]), scale)
@@ -220,7 +269,13 @@ class Stepper:
         en = jax.lax.stop_gradient(jnp.where(jnp.isfinite(en), en, jnp.inf))
         accept = (en <= 1.0) & ~prime
         fac = jnp.clip(0.9 * jnp.where(en > 0, en, 1e-10) ** -0.2, 0.2, 5.0)
-        h_new = jax.lax.stop_gradient(jnp.where(prime, self.h0, h * fac))
+        h_new = h * fac
+        if rims:  # never step over a rim: reject and land just short of it
+            over, h_land = crossing_step(prob.rim_levels(y), prob.rim_levels(y1), h, RIM_LANDING)
+            accept = accept & ~over
+            h_new = jnp.where(over, jnp.minimum(h_land, jnp.where(en <= 1.0, h, h_new)), h_new)
+            fresh = jnp.where(accept, prob.on_rim(y1) & ~prob.on_rim(y), fresh)
+        h_new = jax.lax.stop_gradient(jnp.where(prime, self.h0, h_new))
         u_new = jnp.where(accept, u - h, u)
         u_new = jnp.where(accept & (u - h - u_end <= 1e-12 * u_end), u_end, u_new)
         y_new = jnp.where(accept, y1, y)
@@ -234,9 +289,10 @@ class Stepper:
         # would still make
         u2 = u_new * u_new
         settled = jax.lax.stop_gradient(accept & (u2 <= rtol) & (u2 * jnp.max(jnp.abs(k0[:3])) <= rtol))
-        out = (u_new, y_new, h_new, pmin, piv_new, j_new, n_acc + accept, n_tot + 1, scale, p_last, k0, settled)
+        out = (u_new, y_new, h_new, pmin, piv_new, j_new, n_acc + accept, n_tot + 1, scale, p_last, k0, settled,
+               fresh)
         if record:
-            bu, by = c[12], c[13]
+            bu, by = c[13], c[14]
             idx = jnp.minimum(n_acc + 1, record - 1)
             bu = jnp.where(accept, bu.at[idx].set(u_new), bu)
             by = jnp.where(accept, by.at[idx].set(y_new), by)
@@ -257,7 +313,7 @@ def integrate(prob, opts, record=0):
     c = jax.lax.while_loop(st.running, st.step, st.init())
     out = st.outcome(c)
     if record:
-        return out, (c[12], c[13])
+        return out, (c[13], c[14])
     return out
 
 
@@ -272,6 +328,13 @@ def rest(prob, u, y, piv, jpiv, p_end):
         duration = jnp.where(pivoting, dur_p, duration)
         p_end = jnp.where(piv, jnp.abs(p_end), p_end)
     return disp, duration, p_end
+
+
+def rim_directions(body, k):
+    """Directions ``psi_i = atan(k / R_i)`` of the energy plane ``(|v|, k |omega|)`` at
+    which the instantaneous centre lies on a rim of the axisymmetric ``body``
+    (``body.rim_radii``, in decreasing order, so the directions increase)."""
+    return jnp.stack([jnp.arctan(k / jnp.asarray(r, k.dtype)) for r in body.rim_radii])
 
 
 def inputs_valid(body, surface, twist0, theta0):

@@ -17,13 +17,13 @@ spin).  The *ratio method* therefore solves the one monotone equation
 by safeguarded Newton (bisection bracket, derivative by forward mode through the
 integration) and sets ``r`` by the scaling law.  Every target has exactly one
 solution; pure translation (``psi = 0``), pure rotation (``psi = pi/2``) and negative
-rotations (mirror symmetry) included.  The slides are those of the exact reduced
-integration (:func:`tapjax._sliding.reduced.reduced_slide`), which lands its steps on
-the directions where the instantaneous centre crosses a rim instead of stepping over
-them: there the loads have an infinite slope, a straddling Runge-Kutta step errs by far
-more than its error estimate says, and ``G`` -- and the final slide, in another frame --
-would carry errors of up to ~1e-7 rad that no Newton iteration can remove (rings and
-annuli at torque scales above 1 failed on 5-15 % of random targets that way).  ``method="table"`` (or ``table=``) runs the same
+rotations (mirror symmetry) included.  The slides are those of :func:`tapjax.slide`,
+whose integration lands its steps on the directions where the instantaneous centre
+crosses a rim instead of stepping over them (:mod:`.integrator`): there the loads have an
+infinite slope, a straddling Runge-Kutta step errs by far more than its error estimate
+says, and ``G`` -- and the final slide, in another frame -- carried errors of up to ~1e-7
+rad that no Newton iteration could remove (rings and annuli at torque scales above 1
+failed on 5-15 % of random targets that way before).  ``method="table"`` (or ``table=``) runs the same
 solve on the one-variable table (:func:`tapjax.axisymmetric_table`).  The thesis's own
 rectangle-elimination bisection (Fig. 2.7) is :func:`thesis_bisection`.
 
@@ -57,7 +57,6 @@ from .._geometry.body import check_body
 from .derivatives import differentiable_slide
 from .friction import friction_wrench
 from .integrator import DEFAULT_MAX_STEPS, DEFAULT_RTOL, DEFAULT_S_MAX, SlideOptions, slide_raw
-from .reduced import differentiable_reduced_slide, reduced_slide
 from .slide import check_surface, check_table
 from .table import axisymmetric_table, check_tabulable, table_slide
 from .bisection import thesis_bisection
@@ -82,10 +81,7 @@ class SolveResult:
         itself.  That final slide is integrated again at the end, or is the solver's own
         last evaluation at ``twist0`` (the same integration): Newton's last point, or for
         disks, rings and annuli the last unit slide of the ratio method scaled to
-        ``twist0`` by the exact symmetries (trajectory scaling, rotation, mirror).  For
-        those bodies the forward model is the exact reduced slide
-        (:func:`tapjax._sliding.reduced.reduced_slide`), which never steps over the
-        directions where the instantaneous centre crosses a rim.
+        ``twist0`` by the exact symmetries (trajectory scaling, rotation, mirror).
     residual : ``slide(twist0).displacement - target`` [m, m, rad] of that final slide.
     iterations : iterations of the solver (outer iterations for the practical method).
     evaluations : forward integrations spent (a Jacobian evaluation counts as one).
@@ -184,14 +180,13 @@ def _ratio_solve(unit_fn, k, target, max_iter, rough=False):
 
 
 def _direct_unit(body, surface, k, opts):
-    """``psi -> (X, Theta, status)`` by the exact reduced slide (:func:`.reduced.reduced_slide`:
-    the rims are never stepped over, so ``G`` is as accurate and as smooth in ``psi`` as
-    the integration tolerance makes it, with the instantaneous centre crossing a rim or
-    not)."""
+    """``psi -> (X, Theta, status)`` by the slide of :mod:`.integrator` (the rims are never
+    stepped over, so ``G`` is as accurate and as smooth in ``psi`` as the integration
+    tolerance makes it, with the instantaneous centre crossing a rim or not)."""
 
     def unit(psi):
         tw = jnp.stack([jnp.cos(psi), jnp.zeros_like(psi), jnp.sin(psi) / k])
-        d, _, st, _ = reduced_slide(body, surface, tw, jnp.zeros_like(psi), opts)
+        d, _, st, _ = slide_raw(body, surface, tw, jnp.zeros_like(psi), opts)
         return d[0], d[2], st
 
     return unit
@@ -326,18 +321,9 @@ def _solve_core(body, surface, target, theta0, method, sopts, opts):
 # ------------------------------------------------------------- implicit derivatives
 
 
-def _slide_fn(body):
-    """The forward model of the solvers for ``body``: the exact reduced slide for
-    axisymmetric bodies (the same mechanics, integrated without stepping over a rim),
-    the integrator's slide otherwise; ``(raw, differentiable)``."""
-    if body.is_axisymmetric:
-        return reduced_slide, differentiable_reduced_slide
-    return slide_raw, differentiable_slide
-
-
 def _slide_residual(twist, params):
     body, surface, theta0, target, opts = params
-    return _slide_fn(body)[1]((body, surface, twist, theta0, opts))[0] - target
+    return differentiable_slide((body, surface, twist, theta0, opts))[0] - target
 
 
 def _table_residual(twist, params):
@@ -362,7 +348,7 @@ def _finish(body, surface, target, theta0, twist, it, ev, sopts, opts, final=Non
     sg = jax.lax.stop_gradient
     twist = implicit_root(_slide_residual, twist, (body, surface, theta0, target, opts))
     if final is None:
-        d, _, st, _ = _slide_fn(body)[0](sg(body), sg(surface), sg(twist), sg(theta0), opts)
+        d, _, st, _ = slide_raw(sg(body), sg(surface), sg(twist), sg(theta0), opts)
         resid, ev = sg(d - target), ev + 1
     else:
         resid, st = sg(final[0]), final[1]
