@@ -113,6 +113,18 @@ from ._sliding.table import (
 )
 from ._sliding.trajectory import Trajectory as Trajectory, slide_trajectory as slide_trajectory
 from ._tap.tap import TapResult as TapResult, tap as tap
+from .planning import (
+    ChainSensitivity as ChainSensitivity,
+    NominalTap as NominalTap,
+    OffsetTap as OffsetTap,
+    PoseUncertainty as PoseUncertainty,
+    TapSensitivity as TapSensitivity,
+    central_impact_sensitivity as central_impact_sensitivity,
+    nominal_tap as nominal_tap,
+    offset_tap as offset_tap,
+    pose_uncertainty as pose_uncertainty,
+    tap_sensitivity as tap_sensitivity,
+)
 from .batch import (
     SlideTask as SlideTask,
     SolveTask as SolveTask,
