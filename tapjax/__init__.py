@@ -157,6 +157,26 @@ from .fitting import (
     predict_impulses as predict_impulses,
     relative_impulse_error as relative_impulse_error,
 )
-
+from .vibratory import (
+    FixedPoint as FixedPoint,
+    IntermittentTapping as IntermittentTapping,
+    LimitingCases as LimitingCases,
+    StrikerMotion as StrikerMotion,
+    TappingBand as TappingBand,
+    continuous_tapping_speed as continuous_tapping_speed,
+    exact_map as exact_map,
+    fixed_point as fixed_point,
+    holmes_map as holmes_map,
+    intermittent_tapping as intermittent_tapping,
+    limiting_cases as limiting_cases,
+    net_cor_distance as net_cor_distance,
+    periodicity as periodicity,
+    return_map_jacobian as return_map_jacobian,
+    stable_tapping_band as stable_tapping_band,
+    TappingResult as TappingResult,
+    drift_velocity as drift_velocity,
+    simulate_bouncing as simulate_bouncing,
+    simulate_tapping as simulate_tapping,
+)
 
 __version__ = "0.2.0"
