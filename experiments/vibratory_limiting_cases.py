@@ -44,6 +44,23 @@ def run(out: Path, quick: bool = False) -> dict:
                  "intermittent COR is 0.1564 m (independent scipy slide: the same to 1e-4): below the eigendirection "
                  "omega/v grows during every slide, so the net COR must be closer than the impact cone's 0.2062 m; the "
                  "printed 0.208 > 0.206 contradicts the thesis's own vector-field properties (Sec. 8.2.2).")
+    # simulated intermittent tapping (Sec. 8.2, Fig. 8.6): identical sliding rim taps on the disk, each slide to
+    # rest, composed by tapjax.repeated_taps; the net COR tends to the limiting case as the tap shrinks
+    import jax
+    import jax.numpy as jnp
+
+    disk = tj.disk(R, 1.0)
+    speeds = jnp.array([0.3, 0.03] if quick else [0.4, 0.2, 0.1, 0.05, 0.025])
+    n_taps = 3 if quick else 8
+    seq = jax.jit(jax.vmap(lambda v: tj.repeated_taps(disk, surface, tj.Striker.fixed(), tj.ContactModel(MU_R, 0.5),
+                                                      contact=jnp.array([0.0, -R]), normal=jnp.array([0.0, 1.0]),
+                                                      speed=v, incidence=1.0, taps=n_taps)))(speeds)
+    ic = float(res["disk"].intermittent_cor)
+    conv = ", ".join(f"{float(v):g} m/s: {float(c):.6f} m ({float(c) / ic - 1:+.1e}, rotation/tap "
+                     f"{abs(float(p[1, 2] - p[0, 2])):.3g} rad)" for v, c, p in zip(speeds, seq.net_cor, seq.poses))
+    lines.append(f"simulated intermittent tapping, disk, {n_taps} identical sliding rim taps (incidence 1 rad, e 0.5): "
+                 f"net COR by tap speed {conv}; limiting case {ic:.6f} m "
+                 f"(all converged: {bool(np.all(np.asarray(seq.status) == tj.RESULTS.converged))})")
     import matplotlib
 
     matplotlib.use("Agg")

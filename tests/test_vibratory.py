@@ -430,3 +430,45 @@ def test_forward_derivatives_of_the_steady_state_match_finite_differences():
     np.testing.assert_allclose(jac[1], fd[1], rtol=1e-5, atol=1e-6)
     # the drift is the striker's mean speed once the motion is periodic (a transient remains)
     assert float(f(p0)[1]) == pytest.approx(float(p0[2]), rel=1e-3) and jac[1, 2] == pytest.approx(1.0, abs=1e-3)
+
+
+def test_repeated_small_taps_converge_to_the_intermittent_limiting_cor():
+    """Sec. 8.2, Fig. 8.6: identical sliding rim taps on a disk (impulse on the friction-cone
+    edge) compose to a rotation about one fixed point; as the tap shrinks its distance tends
+    to limiting_cases(...).intermittent_cor, with the excess theta/2 / sin(theta/2) - 1 that
+    trajectory scaling predicts (x_f / theta_f independent of the tap size)."""
+    body, surface = tj.disk(0.05, 1.0), tj.Surface(0.25)
+    striker, model = tj.Striker.fixed(), tj.ContactModel(0.25, 0.5)
+    taps = 4
+
+    @jax.jit
+    def run(speeds):  # one compilation for both
+        taps_ = jax.vmap(lambda v: tj.repeated_taps(body, surface, striker, model, contact=jnp.array([0.0, -0.05]),
+                                                    normal=jnp.array([0.0, 1.0]), speed=v, incidence=1.0,
+                                                    taps=taps))(speeds)
+        return taps_, tj.limiting_cases(body, surface, 0.25).intermittent_cor
+
+    r, ic = run(jnp.array([0.3, 0.1, 0.03]))
+    ic = float(ic)
+    assert np.all(np.asarray(r.status) == tj.RESULTS.converged) and r.poses.shape == (3, taps + 1, 3)
+    poses = np.asarray(r.poses)
+    # identical taps: the same displacement in each tap's starting body frame
+    d = np.diff(poses, axis=1)
+    th0 = poses[:, :-1, 2]
+    local = np.stack([np.cos(th0) * d[..., 0] + np.sin(th0) * d[..., 1],
+                      -np.sin(th0) * d[..., 0] + np.cos(th0) * d[..., 1], d[..., 2]], -1)
+    np.testing.assert_allclose(local, np.broadcast_to(local[:, :1], local.shape), rtol=1e-9, atol=1e-13)
+    # the centres lie on one circle about the net COR of the sequence
+    cor = np.asarray(r.net_cor)
+    np.testing.assert_allclose(np.asarray(r.per_tap_cor), np.broadcast_to(cor[:, None], (3, taps)), rtol=1e-9)
+    theta = np.abs(d[:, 0, 2])
+    np.testing.assert_allclose(cor, ic * (theta / 2) / np.sin(theta / 2), rtol=1e-7)
+    err = cor / ic - 1
+    assert np.all(err > 0) and np.all(np.diff(err) < 0) and err[-1] < 1e-5
+
+
+def test_repeated_taps_bad_input():
+    with pytest.raises(ValueError, match="taps"):
+        tj.repeated_taps(tj.disk(0.05, 1.0), tj.Surface(0.25), tj.Striker.fixed(), tj.ContactModel(0.25, 0.5),
+                         contact=jnp.array([0.0, -0.05]), normal=jnp.array([0.0, 1.0]), speed=0.1, incidence=1.0,
+                         taps=0)

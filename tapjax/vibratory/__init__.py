@@ -37,3 +37,7 @@ from .limiting import (
     limiting_cases as limiting_cases,
     net_cor_distance as net_cor_distance,
 )
+from .planar import (
+    RepeatedTaps as RepeatedTaps,
+    repeated_taps as repeated_taps,
+)
