@@ -371,6 +371,7 @@ def test_intermittent_cor_against_an_independent_slide():
         assert float(lc.intermittent_cor) < float(lc.cone_cor)
 
 
+@pytest.mark.slow  # (default-run time budget; .ci/run runs the slow step)
 def test_intermittent_cor_below_the_cone_cor_and_the_1d_limits():
     s = tj.Surface(0.25)
     for body in (tj.disk(0.05, 1.0), tj.ring(0.05, 1.0)):
