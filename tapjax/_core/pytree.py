@@ -31,19 +31,23 @@ def _replace(self, **changes):
     return dataclasses.replace(self, **changes)
 
 
+def _tuple_fields(self):
+    return dataclasses.fields(self)[:self._tuple_length]
+
+
 def _iter(self):
-    return iter(getattr(self, f.name) for f in dataclasses.fields(self))
+    return iter(getattr(self, f.name) for f in _tuple_fields(self))
 
 
 def _getitem(self, i):
-    fields = dataclasses.fields(self)
+    fields = _tuple_fields(self)
     if isinstance(i, slice):
         return tuple(getattr(self, f.name) for f in fields[i])
     return getattr(self, fields[i].name)
 
 
 def _len(self):
-    return len(dataclasses.fields(self))
+    return len(_tuple_fields(self))
 
 
 def pytree_dataclass(cls=None, *, static=(), tuple_like=False):
@@ -51,7 +55,8 @@ def pytree_dataclass(cls=None, *, static=(), tuple_like=False):
 
     ``static``: names of fields kept as pytree metadata (must be hashable).  With
     ``tuple_like=True`` the object also iterates, indexes and has a length over its
-    fields in declaration order (for results users unpack).
+    fields in declaration order (for results users unpack); ``tuple_like=n`` (an int)
+    over the first ``n`` only (fields added later do not change how results unpack).
     """
 
     def wrap(cls):
@@ -81,6 +86,7 @@ def pytree_dataclass(cls=None, *, static=(), tuple_like=False):
         jax.tree_util.register_pytree_with_keys(cls, flatten_with_keys, unflatten, flatten)
         cls.replace = _replace
         if tuple_like:
+            cls._tuple_length = len(names) if tuple_like is True else int(tuple_like)
             cls.__iter__ = _iter
             cls.__getitem__ = _getitem
             cls.__len__ = _len

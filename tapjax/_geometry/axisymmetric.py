@@ -33,7 +33,7 @@ import jax.numpy as jnp
 from .._core import special as sp
 from .._core.pytree import pytree_dataclass, set_fields
 from .._core.safe_math import safe_norm, safe_unit
-from .._core.validation import concrete, scalar
+from .._core.validation import concrete, poison, scalar
 from .body import Body, SmoothBoundary
 
 __all__ = ["Disk", "Ring", "Annulus", "RadialSupport", "disk", "ring", "annulus", "radial_support", "disk_profile",
@@ -189,6 +189,7 @@ class Annulus(_Axisymmetric):
         if cri is not None and cro is not None and not cri < cro:
             raise ValueError(f"inner_radius must be < outer_radius, got inner_radius={float(cri)}, "
                              f"outer_radius={float(cro)}")
+        ri, ro = poison(ri, ri < ro), poison(ro, ri < ro)
         set_fields(self, inner_radius=ri, outer_radius=ro, mass=scalar("mass", self.mass, low=0.0))
 
     @property
@@ -251,6 +252,7 @@ class RadialSupport(_Axisymmetric):
         if cw is not None and not (bool(jnp.all(jnp.isfinite(cw))) and bool(jnp.all(cw >= 0))
                                    and float(jnp.sum(cw)) > 0):
             raise ValueError(f"weights must be finite, >= 0 and not all zero, got {cw.tolist()}")
+        w = poison(w, jnp.all(jnp.isfinite(w)) & jnp.all(w >= 0) & (jnp.sum(w) > 0))
         inertia = 0.5 * mass * radius**2 if self.inertia is None else scalar("inertia", self.inertia, low=0.0)
         set_fields(self, radius=radius, mass=mass, weights=w, inertia=inertia)
 

@@ -7,7 +7,7 @@ import jax
 import jax.numpy as jnp
 
 from .._core.pytree import pytree_dataclass, set_fields
-from .._core.validation import concrete, scalar
+from .._core.validation import concrete, poison, scalar
 from .collision_law import impact_impulse, tangential_restitution_impulse
 
 __all__ = ["ContactModel", "CONTACT_LAWS"]
@@ -48,10 +48,12 @@ class ContactModel:
         ce = concrete(e)
         if ce is not None and float(ce) > 1:
             raise ValueError(f"e (coefficient of restitution) must lie in [0, 1], got {float(ce)}")
+        e = poison(e, e <= 1)  # traced e > 1: NaN (the collision laws then flag invalid_input)
         e_t = scalar("e_t", self.e_t)
         cet = concrete(e_t)
         if cet is not None and abs(float(cet)) > 1:
             raise ValueError(f"e_t (tangential restitution) must lie in [-1, 1], got {float(cet)}")
+        e_t = poison(e_t, jnp.abs(e_t) <= 1)
         set_fields(self, mu_r=scalar("mu_r", self.mu_r, low=0.0, strict=False), e=e, k=scalar("k", self.k),
                    v_ref=scalar("v_ref", self.v_ref, low=0.0, unit=" m/s"), e_t=e_t)
 

@@ -23,9 +23,9 @@ import jax.numpy as jnp
 from .._core.pytree import pytree_dataclass
 from .._core.safe_math import cross2, rotate, safe_div
 from .._core.status import RESULTS, check_status
-from .._core.validation import broadcast_float, check_pose, check_twist, concrete, vector
+from .._core.validation import broadcast_float, check_finite, check_pose, check_twist, concrete, vector
 from .._geometry.body import check_body
-from .collision_law import check_contact_input, check_law, impulse_core, path_impulse
+from .collision_law import check_contact_input, check_law, impulse_core, path_impulse, valid_mask
 from .strike import compliance, contact_frame, resolve_contact_model
 from .striker import check_striker
 
@@ -35,23 +35,30 @@ __all__ = ["StrikerSetting", "TwistSetting", "ModeRanges", "impact_mode_ranges",
 _CONSISTENT = 1e-10  # relative impulse mismatch accepted as "the same impulse"
 
 
-@pytree_dataclass(tuple_like=True)
+def _setting_status(feasible, valid):
+    return jnp.where(valid, jnp.where(feasible, RESULTS.converged, RESULTS.unreachable),
+                     RESULTS.invalid_input).astype(jnp.int32)
+
+
+@pytree_dataclass(tuple_like=4)
 class StrikerSetting:
     """``(speed, incidence, mode, feasible)``: the striker's speed [m/s] and angle of
     incidence [rad, CCW from the inward normal], the impact mode it produces, and
     ``feasible`` (False: the impulse lies outside the friction cone or is not
     compressive; speed and incidence are then NaN).  ``C0``/``S0`` give the initial
     compression and sliding velocities (Eqs. A.32-A.33); ``status`` is
-    ``unreachable`` where not feasible."""
+    ``unreachable`` where not feasible and ``invalid_input`` for invalid traced input
+    (``valid`` False; unpacking gives the first four fields only)."""
 
     speed: jax.Array
     incidence: jax.Array
     mode: jax.Array
     feasible: jax.Array
+    valid: jax.Array = True
 
     @property
     def status(self):
-        return jnp.where(self.feasible, RESULTS.converged, RESULTS.unreachable).astype(jnp.int32)
+        return _setting_status(self.feasible, self.valid)
 
     @property
     def C0(self):
@@ -115,14 +122,17 @@ def strike_for_impulse(B1, B2, B3, Px, Py, mu_r, e, *, law="poisson", throw=Fals
     others give ``feasible = False`` and NaN speed/incidence (never an error, so it can
     be used inside planners under ``vmap``; ``throw=True`` raises instead).  Where several settings produce the
     impulse (a sliding-mode impulse on the cone's edge, reached from every steeper
-    angle) the slowest is returned.  Invalid ``B``, ``mu_r`` or ``e`` raise
-    ``ValueError`` when concrete.  Elementwise over broadcast arrays; ``jit``/``vmap``;
+    angle) the slowest is returned.  Invalid ``B``, ``mu_r`` or ``e`` and a non-finite
+    ``Px``/``Py`` raise ``ValueError`` naming the parameter when concrete; traced, they
+    give NaN values and the ``invalid_input`` status.  Elementwise over broadcast arrays; ``jit``/``vmap``;
     the result is piecewise smooth in the impulse (``jacfwd`` works inside a mode).
     """
     law = check_law(law)
     B1, B2, B3, Px, Py, mu, e = broadcast_float(B1, B2, B3, Px, Py, mu_r, e)
+    check_finite(("Px", "Py"), (Px, Py))
     check_contact_input(B1, B2, B3, mu, e)
-    in_cone = (Py > 0) & (jnp.abs(Px) <= mu * Py * (1.0 + 1e-12)) & jnp.isfinite(Px) & jnp.isfinite(Py)
+    valid = valid_mask(B1, B2, B3, -1.0, 0.0, mu, e) & jnp.isfinite(Px) & jnp.isfinite(Py)
+    in_cone = valid & (Py > 0) & (jnp.abs(Px) <= mu * Py * (1.0 + 1e-12))
     safe_Py = jnp.where(in_cone, Py, 1.0)
     safe_Px = jnp.where(in_cone, jnp.clip(Px, -mu * safe_Py, mu * safe_Py), 0.0)
     ok, speed, C0, S0, mode, res = _solve(B1, B2, B3, safe_Px, safe_Py, mu, e, law == "newton")
@@ -130,7 +140,7 @@ def strike_for_impulse(B1, B2, B3, Px, Py, mu_r, e, *, law="poisson", throw=Fals
     nan = jnp.nan
     incidence = jnp.arctan2(S0, -C0)
     out = StrikerSetting(jnp.where(feasible, speed, nan), jnp.where(feasible, incidence, nan),
-                         jnp.where(feasible, mode, -1), feasible)
+                         jnp.where(feasible, mode, -1), feasible, valid)
     check_status(out.status, throw, "strike_for_impulse: no strike produces the impulse")
     return out
 
@@ -149,10 +159,13 @@ class TwistSetting:
     impulse: jax.Array
     omega_residual: jax.Array
     impulse_body: jax.Array
+    valid: jax.Array = True
 
     @property
     def status(self):
-        return jnp.where(self.feasible, RESULTS.converged, RESULTS.unreachable).astype(jnp.int32)
+        """``converged``, ``unreachable`` (not feasible) or ``invalid_input`` (traced
+        invalid input: every number NaN)."""
+        return _setting_status(self.feasible, self.valid)
 
 
 def strike_for_twist(body, striker, *, contact, normal, twist, mu_r=None, e=None, law="poisson", rtol=1e-9,
@@ -191,9 +204,12 @@ def strike_for_twist(body, striker, *, contact, normal, twist, mu_r=None, e=None
     st = strike_for_impulse(B1, B2, B3, jnp.sum(P * t), jnp.sum(P * n), model.mu_r, model.e, law=model.law)
     # (a traced power-law exponent other than 0 is reported infeasible, not guessed)
     ok = st.feasible & (jnp.abs(resid) <= rtol * (scale + jnp.abs(tw[2])) + 1e-300) & (model.k == 0)
+    valid = st.valid & jnp.all(jnp.isfinite(tw_world)) & jnp.isfinite(theta) & jnp.isfinite(resid)
+    ok = ok & valid
     nan = jnp.nan
     out = TwistSetting(jnp.where(ok, st.speed, nan), jnp.where(ok, st.incidence, nan), jnp.where(ok, st.mode, -1), ok,
-                       rotate(P, theta), resid, P)
+                       jnp.where(valid, rotate(P, theta), nan), jnp.where(valid, resid, nan), jnp.where(valid, P, nan),
+                       valid)
     check_status(out.status, throw, "strike_for_twist: the twist cannot be produced at this contact")
     return out
 

@@ -26,7 +26,7 @@ import numpy as np
 from .._core.pytree import pytree_dataclass
 from .._core.safe_math import cross2, perp, rotate, safe_unit
 from .._core.status import RESULTS
-from .._core.validation import broadcast_float, check_pose, check_twist, concrete, vector
+from .._core.validation import broadcast_float, check_pose, check_twist, concrete, poison, vector
 from .._geometry.body import check_body
 from .collision_law import INVALID_IMPACT, check_law
 from .contact_model import ContactModel
@@ -195,7 +195,8 @@ def _speed_incidence(speed, incidence):
         raise ValueError(f"speed must be finite and > 0 [m/s], got {cs}")
     if ci is not None and (not np.all(np.isfinite(ci)) or np.any(np.abs(ci) >= np.pi / 2)):
         raise ValueError(f"incidence must be an angle in (-pi/2, pi/2) [rad] from the inward normal, got {ci}")
-    return speed, incidence
+    # traced: the same ranges (incidence = pi/2 in floating point still approaches by 6e-17)
+    return poison(speed, jnp.isfinite(speed) & (speed > 0)), poison(incidence, jnp.abs(incidence) < jnp.pi / 2)
 
 
 def strike(body, striker, *, contact, normal, speed, incidence, mu_r=None, e=None, law="poisson",
@@ -220,8 +221,10 @@ def strike(body, striker, *, contact, normal, speed, incidence, mu_r=None, e=Non
                           speed=0.560, incidence=jnp.deg2rad(10.0),
                           contact_model=tapjax.ContactModel(mu_r=0.2, e=0.54))
     """
+    check_body(body)
     check_striker(striker)
     model = resolve_contact_model(mu_r, e, law, contact_model)
+    contact = vector("contact", contact, 2)  # (checked before any arithmetic)
     speed, incidence = _speed_incidence(speed, incidence)
     if speed.ndim:
         raise ValueError("speed and incidence must be scalars (use jax.vmap for batches)")

@@ -17,8 +17,9 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from .._core.validation import check_twist
+from .._core.validation import check_finite, check_twist, finite_leaves
 from .._geometry.body import check_body
+from .surface import Surface
 
 __all__ = ["friction_wrench", "world_wrench"]
 
@@ -41,7 +42,9 @@ def friction_wrench(body, surface, twist, theta=0.0):
     that friction exerts on the body.  Exact to about 1e-13 relative for the closed-form
     bodies (see :mod:`tapjax._geometry`).  Zero at zero twist (where Coulomb friction is
     static and indeterminate).  Works under ``jit``, ``vmap``, ``jacfwd`` and ``grad``.
-    A concrete non-finite twist raises ``ValueError``.
+    A concrete non-finite twist or orientation raises ``ValueError`` naming it; traced
+    invalid input (a non-finite twist, orientation or body, an invalid surface) gives a
+    NaN wrench -- all three components.
 
     Example
     -------
@@ -51,10 +54,19 @@ def friction_wrench(body, surface, twist, theta=0.0):
     [-0.24525, 0.0, 0.0]
     """
     check_body(body)
+    if not isinstance(surface, Surface):
+        raise TypeError(f"surface must be a tapjax.Surface, got {type(surface).__name__}")
     twist = check_twist(twist)
     theta = jnp.asarray(theta, dtype=twist.dtype)
-    fx, fy, tau = world_wrench(body, surface, twist[0], twist[1], twist[2], jnp.cos(theta), jnp.sin(theta))
-    return jnp.stack([fx, fy, tau])
+    if theta.shape != ():
+        raise ValueError(f"theta must be a scalar, got shape {theta.shape}")
+    check_finite(("theta",), (theta,))
+    valid = jnp.all(jnp.isfinite(twist)) & jnp.isfinite(theta) & surface.valid() & finite_leaves(body)
+    # invalid input is evaluated at a harmless twist and poisoned (no partly finite wrench)
+    tw = jnp.where(valid, twist, jnp.array([1.0, 0.0, 0.0], twist.dtype))
+    th = jnp.where(valid, theta, 0.0)
+    fx, fy, tau = world_wrench(body, surface, tw[0], tw[1], tw[2], jnp.cos(th), jnp.sin(th))
+    return jnp.where(valid, jnp.stack([fx, fy, tau]), jnp.nan)
 
 
 def world_wrench(body, surface, vx, vy, omega, cos_t, sin_t):

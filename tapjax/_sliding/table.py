@@ -28,6 +28,7 @@ from .._core.pytree import pytree_dataclass
 from .._core.roots import bisect, implicit_root
 from .._core.safe_math import safe_norm, safe_unit
 from .._core.status import RESULTS, first_failure
+from .._core.validation import check_twist
 from .._geometry.body import check_body
 from .surface import Surface
 
@@ -384,8 +385,19 @@ def table_slide(table: AxisymmetricTable, twist):
     ``psi = atan2(k |omega|, |v|)``; the grading is linear at the invariant directions
     (so ``Theta ~ C psi`` near pure translation keeps its relative accuracy) and
     quadratic towards the rims.  Plain ``jax.numpy``: ``jit``, ``vmap``, ``jacfwd`` and
-    ``grad`` with respect to the twist and the table.
+    ``grad`` with respect to the twist and the table.  A concrete non-finite twist raises
+    ``ValueError``; a traced one gives NaN values.
     """
+    if not isinstance(table, AxisymmetricTable):
+        raise TypeError(f"table must be a tapjax.AxisymmetricTable (tapjax.axisymmetric_table), got "
+                        f"{type(table).__name__}")
+    twist = check_twist(twist)
+    valid = jnp.all(jnp.isfinite(twist))
+    disp, duration = _table_lookup_one(table, jnp.where(valid, twist, 0.0))
+    return jnp.where(valid, disp, jnp.nan), jnp.where(valid, duration, jnp.nan)
+
+
+def _table_lookup_one(table, twist):
     n_seg, n = table.values.shape[:2]
     du = 1.0 / (n - 1)
     v = twist[:2]
