@@ -54,7 +54,9 @@ one-sided smooth solution whose error estimate is reliable.  Other bodies have n
 (their programs are unchanged).
 
 Discrete supports can pivot about a support point; :mod:`.pivot` detects and completes
-that in closed form.  The adaptive loop is a ``lax.while_loop`` (forward-mode
+that in closed form.  The orientation is carried relative to the start
+(``y[5] = theta - theta0``), so a small rotation keeps its relative digits at any
+``theta0``.  The adaptive loop is a ``lax.while_loop`` (forward-mode
 differentiable); :mod:`.derivatives` adds reverse mode.  The options (tolerance, step
 bound, ``s_max``) are traced values: changing them does not recompile.
 """
@@ -159,7 +161,8 @@ class Problem:
         self.rims = rim_directions(body, k) if body.is_axisymmetric else None
         self.u_end = jnp.exp(-opts.s_max).astype(dtype)
         self.pivot_eps = jnp.maximum(1e3 * opts.rtol, 1e-12).astype(dtype)
-        self.y0 = jnp.concatenate([self.n0, jnp.zeros(2, dtype), theta0[None], jnp.zeros(1, dtype)])
+        # the orientation relative to theta0 (small rotations keep their digits)
+        self.y0 = jnp.zeros(7, dtype).at[:3].set(self.n0)
 
     def error_scale(self, p0):
         """Error scales: direction (unit), distance ``r0^2/p0``, time ``r0/p0`` (``p0``:
@@ -181,7 +184,7 @@ class Problem:
 
     def rhs(self, u, y):
         """``dy/du`` and the dissipation rate ``p``."""
-        nn, a, p = jax.lax.optimization_barrier(_accel(self.body, self.surface, self.k, y[:3], y[5]))
+        nn, a, p = jax.lax.optimization_barrier(_accel(self.body, self.surface, self.k, y[:3], self.theta0 + y[5]))
         r0, k = self.r0, self.k
         scale = r0 * r0 * u / p
         return -jnp.stack([(a[0] / p + nn[0]) / u, (a[1] / p + nn[1]) / u, (a[2] / p + nn[2]) / u,
@@ -196,7 +199,7 @@ class Problem:
         x = y[3:5] + 0.5 * r0 * r0 * tail * tail * nn[:2] / p_end
         theta = y[5] + 0.5 * r0 * r0 * tail * tail * nn[2] / (self.k * p_end)
         duration = y[6] + r0 * tail / p_end
-        disp = jnp.concatenate([x, (theta - self.theta0)[None]])
+        disp = jnp.concatenate([x, theta[None]])
         disp = jnp.where(self.moving, disp, 0.0)
         duration = jnp.where(self.moving, duration, 0.0)
         return disp, duration

@@ -32,7 +32,7 @@ def pivot_state(prob, u, y):
     r = prob.r0 * u
     v = r * nn[:2]
     omega = r * nn[2] / k
-    theta = y[5]
+    theta = prob.theta0 + y[5]  # (y[5]: the rotation since the start)
     rho = rotate(pts, theta)  # (N, 2) world offsets of the points
     # relative speed of each point vs the rotation speed at the body's extent
     vel = v[None, :] + omega * perp(rho)
@@ -68,5 +68,5 @@ def pivot_finish(prob, u, y, j):
     com = y[3:5]
     pivot = com + rho
     com_f = pivot + rotate(-rho, dth)
-    disp = jnp.concatenate([com_f, (y[5] + dth - prob.theta0)[None]])
+    disp = jnp.concatenate([com_f, (y[5] + dth)[None]])
     return disp, y[6] + jnp.abs(omega) / alpha

@@ -93,7 +93,7 @@ def _nodes_raw(body, surface, twist0, theta0, opts, nodes, accelerations=True):
     nn = by[:, :3] / safe_norm(by[:, :3])[:, None]
     r = r0 * bu
     tw = jnp.stack([r * nn[:, 0], r * nn[:, 1], r * nn[:, 2] / k], axis=-1)
-    pose = by[:, 3:6]
+    pose = by[:, 3:6].at[:, 2].add(theta0)  # (the integrator carries theta - theta0)
     if accelerations:
         loads = body.prepared()
         acc = jax.vmap(lambda tw_, th: friction_wrench(loads, surface, tw_, th))(tw, pose[:, 2])
