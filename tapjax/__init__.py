@@ -179,6 +179,7 @@ from .vibratory import (
     drift_velocity as drift_velocity,
     simulate_bouncing as simulate_bouncing,
     simulate_tapping as simulate_tapping,
+    simulate_tapping_batch as simulate_tapping_batch,
 )
 
 __version__ = "0.2.0"

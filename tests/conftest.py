@@ -52,3 +52,16 @@ def disk_trials():
     surface = tj.Surface(c["mu"], torque_scale=c["torque_scale"])
     ts = tj.simulate_trials(body, surface, c["twists"], markers=c["markers"], noise=1e-4, seed=1)
     return SimpleNamespace(trials=ts, body=body, surface=surface, truth=ts.metadata["truth"], **c)
+
+
+# pytest-xdist (pyproject's addopts: -n 2 --dist loadgroup): every test file is one group
+# (its compiled programs and module-level counters stay in one worker), and the files
+# that share the session fixture ``disk_trials`` (and its compiled fit) are one group.
+_SHARED_GROUPS = {"test_slide_fit": "disk_trials", "test_cli_fit_slides": "disk_trials"}
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        name = item.module.__name__.rsplit(".", 1)[-1]
+        item.add_marker(pytest.mark.xdist_group(_SHARED_GROUPS.get(name, name)))

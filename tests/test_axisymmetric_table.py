@@ -25,7 +25,7 @@ def _twists(n, seed=0):
 TABLE_TOL = 1e-7
 
 
-@pytest.mark.parametrize("body", [tj.disk(0.05, 0.1), tj.annulus(0.02, 0.05, 0.1)])
+@pytest.mark.parametrize("body", [tj.disk(0.05, 0.1), pytest.param(tj.annulus(0.02, 0.05, 0.1), marks=pytest.mark.slow)])
 def test_table_matches_direct_integration(body):
     tw = _twists(200)
     fast = tj.slide(body, S, tw, method="table")
@@ -42,6 +42,7 @@ def test_table_matches_direct_integration(body):
     np.testing.assert_allclose(np.asarray(fast.duration), np.asarray(ref.duration), rtol=TABLE_TOL)
 
 
+@pytest.mark.slow  # default-run budget: compiles for about a minute
 def test_methods_never_depend_on_the_batch_size():
     """511 and 512 copies of one twist give the same numbers (to 1e-12), and both support
     jacfwd and grad: the default method integrates directly at every batch size."""
@@ -68,6 +69,7 @@ def test_methods_never_depend_on_the_batch_size():
     np.testing.assert_allclose(np.asarray(g), np.tile(np.asarray(J1[0]), (512, 1)), rtol=1e-10)
 
 
+@pytest.mark.slow  # default-run budget: compiles for about a minute
 def test_a_table_built_once_serves_every_call_and_is_differentiable():
     body = tj.disk(0.05, 0.1)
     table = tj.axisymmetric_table(body, S)

@@ -103,6 +103,7 @@ def test_sweep_parquet_shards(tmp_path):
     np.testing.assert_array_equal(got["converged"], ref["converged"])
 
 
+@pytest.mark.slow  # default-run budget: spawns a process pool, ~25 s
 def test_sweep_with_a_process_pool_matches_in_process(tmp_path):
     tw = _twists(12, seed=3)
     targets = np.asarray(tj.slide(tj.disk(0.05, 0.1), SURF, jnp.asarray(tw), method="direct").displacement)

@@ -88,6 +88,7 @@ def test_eigendirection_gradient_matches_finite_differences():
     assert float(jax.jacfwd(ratio)(1.3, 0.05)) == pytest.approx(float(g_ts), rel=1e-10)
 
 
+@pytest.mark.slow  # default-run budget: compiles for about a minute
 def test_table_inverse_has_implicit_derivatives():
     body = tj.annulus(0.02, 0.05, 0.1)
     target = jnp.array([0.3, 0.1, 4.0])

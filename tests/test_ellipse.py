@@ -34,7 +34,9 @@ def _icr_cases(a, b, seed):
     return out
 
 
-@pytest.mark.parametrize("a, b, seed", [(MIT[0], MIT[1], 0), (0.06, 0.03, 1), (0.01, 0.05, 2), (0.05, 0.005, 3)])
+@pytest.mark.parametrize("a, b, seed", [(MIT[0], MIT[1], 0), pytest.param(0.06, 0.03, 1, marks=pytest.mark.slow),
+                                         pytest.param(0.01, 0.05, 2, marks=pytest.mark.slow),
+                                         pytest.param(0.05, 0.005, 3, marks=pytest.mark.slow)])
 def test_loads_against_adaptive_quadrature(a, b, seed):
     """<= 1e-9 of mu M g (force) and mu M g max(a, b) (torque) at every ICR location
     (measured about 1e-14 .. 1e-12 for aspect ratios 1.4 to 10)."""
@@ -138,6 +140,7 @@ def test_boundary_for_strikes():
                                atol=1e-13)
 
 
+@pytest.mark.slow  # default-run budget: ~15 s
 def test_impact_cone_by_the_generic_path():
     body = tj.ellipse(0.06, 0.03, 0.2)
     for mu in (0.15, 0.6):

@@ -61,7 +61,7 @@ def test_mirror_and_scaling_symmetry():
     np.testing.assert_allclose(np.asarray(c), 2.0 * np.asarray(a), rtol=1e-9)
 
 
-@pytest.mark.parametrize("body", [DISK, tj.annulus(0.02, 0.05, 0.1)])
+@pytest.mark.parametrize("body", [DISK, pytest.param(tj.annulus(0.02, 0.05, 0.1), marks=pytest.mark.slow)])
 def test_table_batch_converges_everywhere_and_round_trips(body):
     targets = _targets_axisymmetric(600, seed=1)
     targets[3] = [0.4, 0.1, 9.0]  # keep the range d <= 0.5 m, |alpha| <= 10
@@ -94,7 +94,8 @@ def test_thesis_bisection_reaches_its_tolerance_and_agrees_with_the_ratio_method
     assert bool(r.converged) and np.max(np.abs(np.asarray(r.residual))) < 1e-8
 
 
-@pytest.mark.parametrize("method", ["newton", pytest.param("practical", marks=pytest.mark.slow), "practical-newton"])
+@pytest.mark.parametrize("method", ["newton", pytest.param("practical", marks=pytest.mark.slow),
+                                    pytest.param("practical-newton", marks=pytest.mark.slow)])
 def test_nonaxisymmetric_methods_reach_targets_made_by_forward_slides(method):
     twists = jnp.array([[0.8, 0.3, 10.0], [1.5, -0.2, -5.0], [0.3, 0.1, 25.0]])
     theta0 = jnp.array([0.3, -1.0, 2.0])
@@ -107,6 +108,7 @@ def test_nonaxisymmetric_methods_reach_targets_made_by_forward_slides(method):
     np.testing.assert_allclose(np.asarray(res.twist0), np.asarray(twists), rtol=1e-6)
 
 
+@pytest.mark.slow  # default-run budget: ~20 s
 def test_barbell_newton():
     tw, th = jnp.array([1.2, 0.2, 8.0]), 0.4
     target = tj.slide(BARBELL, SURF, tw, th).displacement
@@ -149,6 +151,7 @@ def test_bad_input_is_rejected_clearly():
 
 
 @pytest.mark.parametrize("body,method", [(DISK, "ratio"), (SQUARE, "newton")])
+@pytest.mark.slow  # default-run budget: ~40 s per case
 def test_implicit_derivatives_match_finite_differences(body, method):
     target = jnp.array([0.3, 0.1, 4.0])
 

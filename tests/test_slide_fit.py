@@ -145,6 +145,7 @@ def test_thesis_procedure_is_worse_than_the_trajectory_fit(far_fit, disk_trials)
     assert err_tr < err_th
 
 
+@pytest.mark.slow  # default-run budget: ~30 s
 def test_striker_mode_recovers_e():
     R = 0.048
     body = tj.disk(R, 0.1)

@@ -138,7 +138,7 @@ def test_energy_never_increases_along_trajectory(body):
     np.testing.assert_allclose(np.asarray(tr.poses[-1]) - [0, 0, 0.2], np.asarray(r.displacement), rtol=1e-10, atol=1e-12)
 
 
-@pytest.mark.parametrize("body", [DISK, tj.rectangle(0.07, 0.04, 0.1)])
+@pytest.mark.parametrize("body", [DISK, pytest.param(tj.rectangle(0.07, 0.04, 0.1), marks=pytest.mark.slow)])
 def test_jacfwd_grad_and_finite_differences_agree(body):
     kw = dict(rtol=1e-13)
     tw = jnp.array([0.8, 0.2, 15.0])

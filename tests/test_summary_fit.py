@@ -29,6 +29,7 @@ def slides():
     return np.asarray(r.displacement)
 
 
+@pytest.mark.slow  # default-run budget: ~30 s
 def test_recovers_the_torque_scale_by_both_metrics(slides):
     surf = TRUE.replace(torque_scale=_f(1.0))
     fd = fit_summary(DISK, TWISTS, slides, surface=surf, metric="displacement", groups=GROUPS, method="direct")

@@ -75,6 +75,7 @@ def test_tap_equals_strike_then_slide_at_random_poses(name):
     np.testing.assert_allclose(np.asarray(t1.final_pose - t0.final_pose), [1.5, -2.0, 0.0], atol=1e-12)
 
 
+@pytest.mark.slow  # default-run budget: ~25 s
 def test_tap_under_jit_vmap_and_jacfwd():
     body = BODIES["square"]
     c, n = tj.boundary_contact(body, 3.5)

@@ -4,6 +4,7 @@ bouncing-ball return maps and the stability band, the Table 8.1 limiting cases a
 independent quadrature, and repeated 2-D taps converging to the intermittent limit."""
 
 import math
+import os
 from fractions import Fraction
 
 import jax
@@ -473,3 +474,84 @@ def test_repeated_taps_bad_input():
         tj.repeated_taps(tj.disk(0.05, 1.0), tj.Surface(0.25), tj.Striker.fixed(), tj.ContactModel(0.25, 0.5),
                          contact=jnp.array([0.0, -0.05]), normal=jnp.array([0.0, 1.0]), speed=0.1, incidence=1.0,
                          taps=0)
+
+
+# ------------------------------------------------ batches with lane refilling
+
+
+def _random_strikers(n, seed):
+    rng = np.random.default_rng(seed)
+    mu, e = rng.uniform(0.1, 0.5, n), rng.uniform(0.3, 0.9, n)
+    w = rng.uniform(20, 80, n)
+    A = rng.uniform(0.4, 2.0, n) * mu * 9.81 / w**2
+    V = rng.uniform(1.0, 3.0, n) * math.pi * mu * 9.81 / w
+    return A, w, V, rng.uniform(0, 2 * math.pi, n), mu, e
+
+
+def test_batch_equals_single_simulations_for_any_lanes_and_order():
+    n, impacts = 10, 12
+    A, w, V, ph, mu, e = _random_strikers(n, 7)
+    singles = [tj.simulate_tapping(tj.StrikerMotion(A[i], w[i], V[i], ph[i]), mu[i], e[i], n_impacts=impacts,
+                                   velocity0=V[i]) for i in range(n)]
+    steps = np.array([int(s.steps) for s in singles])
+    assert steps.max() > 1.5 * steps.min()  # uneven work: what the refilling is for
+    order = np.random.default_rng(1).permutation(n)
+    for lanes, idx in ((3, np.arange(n)), (n, order)):
+        strikers = jax.vmap(tj.StrikerMotion)(*(jnp.asarray(x[idx]) for x in (A, w, V, ph)))
+        got = tj.simulate_tapping_batch(strikers, mu[idx], e[idx], n_impacts=impacts, velocity0=V[idx], lanes=lanes)
+        for k, i in enumerate(idx):
+            for name in ("impact_time", "velocity_after", "impact_position", "time", "position", "count", "steps",
+                         "status", "in_contact"):
+                a, b = np.asarray(getattr(got, name))[k], np.asarray(getattr(singles[i], name))
+                np.testing.assert_array_equal(a, b, err_msg=f"{name}, lanes {lanes}")  # the same bits
+
+
+def test_batch_flags_traced_bad_input_and_names_concrete_bad_input():
+    A, w, V, ph, mu, e = _random_strikers(4, 3)
+    e_bad = e.copy()
+    e_bad[2] = 1.5
+    strikers = jax.vmap(tj.StrikerMotion)(*(jnp.asarray(x) for x in (A, w, V, ph)))
+    with pytest.raises(ValueError, match=r"e must be in \[0, 1\]; simulation 2"):
+        tj.simulate_tapping_batch(strikers, mu, e_bad, n_impacts=5)
+    with pytest.raises(ValueError, match="mu must be a scalar or of shape"):
+        tj.simulate_tapping_batch(strikers, mu[:3], e, n_impacts=5)
+    with pytest.raises(ValueError, match="lanes"):
+        tj.simulate_tapping_batch(strikers, mu, e, n_impacts=5, lanes=0)
+    with pytest.raises(TypeError, match="StrikerMotion"):
+        tj.simulate_tapping_batch((A, w, V), mu, e, n_impacts=5)
+    run = jax.jit(lambda s, m, ee: tj.simulate_tapping_batch(s, m, ee, n_impacts=5, lanes=2))
+    r = run(strikers, jnp.asarray(mu), jnp.asarray(e_bad))
+    status = np.asarray(r.status)
+    assert status[2] == tj.RESULTS.invalid_input and np.all(np.isnan(np.asarray(r.impact_time)[2]))
+    assert np.all(status[[0, 1, 3]] == tj.RESULTS.converged)
+
+
+@pytest.mark.slow
+def test_batch_split_over_two_devices_gives_the_same_bits():
+    """A fresh 2-device process: the batch split over both devices (one refilling loop
+    each, padded to an even count) equals the 1-device batch bit for bit."""
+    import subprocess
+    import sys
+    import textwrap
+
+    code = textwrap.dedent("""
+        import jax
+        jax.config.update("jax_enable_x64", True)
+        import jax.numpy as jnp, numpy as np, tapjax as tj
+        assert len(jax.local_devices()) == 2
+        rng = np.random.default_rng(5)
+        n = 9
+        mu, e = rng.uniform(0.1, 0.5, n), rng.uniform(0.3, 0.9, n)
+        w = rng.uniform(20, 80, n)
+        A = rng.uniform(0.4, 2.0, n) * mu * 9.81 / w**2
+        V = rng.uniform(1.0, 3.0, n) * np.pi * mu * 9.81 / w
+        st = jax.vmap(tj.StrikerMotion)(jnp.asarray(A), jnp.asarray(w), jnp.asarray(V), jnp.zeros(n))
+        two = tj.simulate_tapping_batch(st, mu, e, n_impacts=8, velocity0=V, lanes=2)
+        one = tj.simulate_tapping_batch(st, mu, e, n_impacts=8, velocity0=V, lanes=2, devices=jax.local_devices()[:1])
+        for a, b in zip(jax.tree_util.tree_leaves(two), jax.tree_util.tree_leaves(one)):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+        print("ok")
+    """)
+    env = dict(os.environ, JAX_NUM_CPU_DEVICES="2")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0 and "ok" in out.stdout, out.stderr[-2000:]

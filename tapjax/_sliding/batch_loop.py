@@ -18,6 +18,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from .._core.lanes import refill_lanes
 from .integrator import SlideOptions, Stepper, lane_problem, lane_result
 
 __all__ = ["slide_lanes"]
@@ -40,37 +41,16 @@ def slide_lanes(body, surface, twists, thetas, opts: SlideOptions, lanes: int):
         return lane(i)[2].init()
 
     def advance(i, c):
-        """One step where the lane's slide is running; then whether it has stopped and
-        its result."""
-        valid, prob, st = lane(i)
+        """One step where the lane's slide is running; then whether it has stopped."""
+        _, _, st = lane(i)
         run = st.running(c)
         c = jax.tree_util.tree_map(lambda a, b: jnp.where(run, a, b), st.step(c), c)
-        done = ~st.running(c)
-        return c, done, lane_result(valid, surface, prob, st.outcome(c))
+        return c, ~st.running(c)
 
-    idx0 = jnp.arange(lanes)
-    carry0 = jax.vmap(init)(idx0)
+    def result(i, c):
+        valid, prob, st = lane(i)
+        return lane_result(valid, surface, prob, st.outcome(c))
+
     out0 = (jnp.full((n, 3), jnp.nan, dtype), jnp.full((n,), jnp.nan, dtype), jnp.zeros((n,), jnp.int32),
             jnp.zeros((n,), jnp.int32))
-
-    def cond(state):
-        idx = state[0]
-        return jnp.any(idx < n)
-
-    def tick(state):
-        idx, carry, nxt, out = state
-        active = idx < n
-        carry, done, res = jax.vmap(advance)(idx, carry)
-        finished = active & done
-        where = jnp.where(finished, idx, n)  # out of range: dropped
-        out = tuple(o.at[where].set(r.astype(o.dtype), mode="drop") for o, r in zip(out, res))
-        # refill the finished lanes with the next slides, in lane order
-        rank = jnp.cumsum(finished) - 1
-        new_idx = jnp.where(finished, jnp.minimum(nxt + rank, n), idx)
-        fresh = jax.vmap(init)(new_idx)
-        carry = jax.tree_util.tree_map(
-            lambda f, c: jnp.where(finished.reshape((-1,) + (1,) * (c.ndim - 1)), f, c), fresh, carry)
-        return new_idx, carry, nxt + jnp.sum(finished), out
-
-    state = jax.lax.while_loop(cond, tick, (idx0, carry0, jnp.asarray(lanes), out0))
-    return state[3]
+    return refill_lanes(n, lanes, init, advance, result, out0)

@@ -6,7 +6,8 @@ follows a periodic motion.
   stability and the stable tapping band (section 8.1.3);
 * :mod:`.limiting` -- the limiting cases: 1-D intermittent tapping (Eqs. 8.1-8.4) and the
   2-D limiting cases of Table 8.1 for axisymmetric bodies (sections 8.2-8.4);
-* :mod:`.planar` -- repeated identical 2-D taps and their net centre of rotation.
+* :mod:`.planar` -- repeated identical 2-D taps and their net centre of rotation;
+* :mod:`.tapping_batch` -- batches of 1-D simulations with lane refilling.
 
 It may import only from the layers below it (``_core``, ``_geometry``, ``_sliding``,
 ``_impact``, ``_tap``).
@@ -41,3 +42,4 @@ from .planar import (
     RepeatedTaps as RepeatedTaps,
     repeated_taps as repeated_taps,
 )
+from .tapping_batch import simulate_tapping_batch as simulate_tapping_batch

@@ -235,7 +235,10 @@ def _contact_end(phe, p, ball):
 # ------------------------------------------------------------------ the event loop
 
 
-def _simulate(p, init, n, ball):
+def _loop(p, init, n, ball):
+    """The event loop's pieces ``(carry0, cond, body)`` for one simulation (used by
+    :func:`_simulate`, one ``lax.while_loop``, and by the lane-refilling batch of
+    :mod:`.tapping_batch`: the same iterations, so the same numbers)."""
     dtype = p["A"].dtype
     nan = jnp.full((n,), jnp.nan, dtype)
     tol_tau = p["time_tol"] / p["omega"]
@@ -307,12 +310,20 @@ def _simulate(p, init, n, ball):
         nxt = jax.lax.cond(c["mode"] == FREE, free_branch, contact_branch, c)
         return dict(nxt, steps=c["steps"] + 1)
 
-    c = jax.lax.while_loop(cond, body_fn, c0)
-    return c
+    return c0, cond, body_fn
+
+
+def _simulate(p, init, n, ball):
+    c0, cond, body_fn = _loop(p, init, n, ball)
+    return jax.lax.while_loop(cond, body_fn, c0)
 
 
 def _run(p, init, n, ball):
-    c = _simulate(p, init, n, ball)
+    return _result(p, _simulate(p, init, n, ball), n)
+
+
+def _result(p, c, n):
+    """The :class:`TappingResult` of a finished (or stopped) loop carry ``c``."""
     rec = c["rec"]
     finished = (c["k"] >= n) | c["done"]
     vals = jnp.stack([c["te"], c["xe"], c["ue"]])
