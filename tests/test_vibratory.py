@@ -434,12 +434,14 @@ def test_forward_derivatives_of_the_steady_state_match_finite_differences():
     assert float(f(p0)[1]) == pytest.approx(float(p0[2]), rel=1e-3) and jac[1, 2] == pytest.approx(1.0, abs=1e-3)
 
 
-def test_repeated_small_taps_converge_to_the_intermittent_limiting_cor():
-    """Sec. 8.2, Fig. 8.6: identical sliding rim taps on a disk (impulse on the friction-cone
-    edge) compose to a rotation about one fixed point; as the tap shrinks its distance tends
-    to limiting_cases(...).intermittent_cor, with the excess theta/2 / sin(theta/2) - 1 that
-    trajectory scaling predicts (x_f / theta_f independent of the tap size)."""
-    body, surface = tj.disk(0.05, 1.0), tj.Surface(0.25)
+@pytest.mark.parametrize("kind", ["disk", pytest.param("ring", marks=pytest.mark.slow)])
+def test_repeated_small_taps_converge_to_the_intermittent_limiting_cor(kind):
+    """Sec. 8.2, Fig. 8.6: identical sliding rim taps on a disk or a ring (impulse on the
+    friction-cone edge) compose to a rotation about one fixed point; as the tap shrinks its
+    distance tends to limiting_cases(...).intermittent_cor, with the excess
+    theta/2 / sin(theta/2) - 1 that trajectory scaling predicts (x_f / theta_f independent
+    of the tap size)."""
+    body, surface = (tj.disk if kind == "disk" else tj.ring)(0.05, 1.0), tj.Surface(0.25)
     striker, model = tj.Striker.fixed(), tj.ContactModel(0.25, 0.5)
     taps = 4
 

@@ -65,8 +65,9 @@ def pivot_finish(prob, u, y, j):
     _, omega, alpha, rho = pivot_state(prob, u, y)
     alpha, rho = alpha[j], rho[j]
     dth = 0.5 * omega * jnp.abs(omega) / alpha
-    com = y[3:5]
-    pivot = com + rho
-    com_f = pivot + rotate(-rho, dth)
+    # com + rho - R(dth) rho, as com + (I - R(dth)) rho with 1 - cos = 2 sin^2(dth/2):
+    # a tiny pivot keeps its translation's relative digits
+    s, vers = jnp.sin(dth), 2.0 * jnp.sin(0.5 * dth) ** 2
+    com_f = y[3:5] + jnp.stack([vers * rho[0] + s * rho[1], vers * rho[1] - s * rho[0]])
     disp = jnp.concatenate([com_f, (y[5] + dth)[None]])
     return disp, y[6] + jnp.abs(omega) / alpha
