@@ -56,8 +56,10 @@ def disk_trials():
 
 # pytest-xdist (pyproject's addopts: -n 2 --dist loadgroup): every test file is one group
 # (its compiled programs and module-level counters stay in one worker), and the files
-# that share the session fixture ``disk_trials`` (and its compiled fit) are one group.
-_SHARED_GROUPS = {"test_slide_fit": "disk_trials", "test_cli_fit_slides": "disk_trials"}
+# that share a session fixture -- ``disk_trials`` (and its compiled fit), ``reproduce_quick``
+# (every experiment run once) -- are one group.
+_SHARED_GROUPS = {"test_slide_fit": "disk_trials", "test_cli_fit_slides": "disk_trials",
+                  "test_cli_and_experiments": "reproduce_quick", "test_cli_impact": "reproduce_quick"}
 
 
 @pytest.hookimpl(tryfirst=True)

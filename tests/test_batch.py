@@ -22,6 +22,7 @@ BODY = tj.rectangle(0.08, 0.05, 0.2)
 SURF = tj.Surface(0.25)
 
 
+@pytest.mark.slow  # default-run budget: a fresh 2-device process
 def test_sharded_batches_equal_unsharded_ones():
     """Two CPU devices (a fresh process: the device count is fixed at start-up)."""
     script = textwrap.dedent(

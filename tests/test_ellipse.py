@@ -191,6 +191,7 @@ def test_strike_and_slide_an_ellipse():
     assert float(res.duration) == pytest.approx(t_want, rel=1e-7)
 
 
+@pytest.mark.slow  # default-run budget: ~15 s
 def test_inverse_slide_of_an_ellipse():
     body = tj.ellipse(*MIT)
     twist, theta0 = jnp.array([0.6, 0.2, 9.0]), 0.5

@@ -653,7 +653,7 @@ def solve_fn(kind):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["ring", "polygon4"])
-@fuzz(2)
+@fuzz(1)  # (one batch each: a polygon's solve compiles jacfwd of its slide and iterates ~2 min)
 @given(seed=SEEDS)
 def test_solve_slide_fuzz_slow(kind, seed):
     """Random bodies and targets made by forward slides (reachable), invalid lanes mixed

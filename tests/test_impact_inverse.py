@@ -119,6 +119,7 @@ def test_inverse_under_jit_vmap_and_jacfwd():
     np.testing.assert_allclose(g, fd, rtol=1e-6)
 
 
+@pytest.mark.slow  # default-run budget: ~15 s
 def test_mode_ranges_tables_A2_A3():
     """impact_mode_ranges: the forward model's mode inside each range of incidence."""
     rng = np.random.default_rng(21)

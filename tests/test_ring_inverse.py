@@ -150,7 +150,7 @@ def _round_trip(body, targets, mu, torque_scale):
     return res
 
 
-@pytest.mark.parametrize("name", ["ring", "annulus"])
+@pytest.mark.parametrize("name", ["ring", pytest.param("annulus", marks=pytest.mark.slow)])
 def test_inverse_converges_and_round_trips_where_slides_cross_a_rim(name):
     """A small held-out set, weighted to the regime that failed (R |alpha| / d in
     [0.7, 1.1] at torque scales above 1, where the instantaneous centre crosses a rim),

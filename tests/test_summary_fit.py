@@ -49,6 +49,7 @@ def test_recovers_the_torque_scale_by_both_metrics(slides):
     assert fm.values["torque_scale"] == pytest.approx(fv.values["torque_scale"], rel=1e-9)
 
 
+@pytest.mark.slow  # default-run budget: ~15 s
 def test_recovers_mu_and_both_parameters(slides):
     # the thesis's disk step: mu alone by the translational velocity (torque scale known)
     fmu = fit_summary(DISK, TWISTS, slides, params="mu", surface=TRUE.replace(mu=_f(0.3)),
