@@ -113,7 +113,33 @@ from ._sliding.table import (
 )
 from ._sliding.trajectory import Trajectory as Trajectory, slide_trajectory as slide_trajectory
 from ._tap.tap import TapResult as TapResult, tap as tap
+from .devices import (
+    Calibration as Calibration,
+    Device as Device,
+    TapLimits as TapLimits,
+    ThesisSetup as ThesisSetup,
+    calibrate as calibrate,
+    pendulum_speed as pendulum_speed,
+    speed_for_translation as speed_for_translation,
+    tap_limits as tap_limits,
+    thesis_device as thesis_device,
+    thesis_setup as thesis_setup,
+)
 from .planning import (
+    PLANNED_KINDS as PLANNED_KINDS,
+    PLANNER_KINDS as PLANNER_KINDS,
+    REACH_REASONS as REACH_REASONS,
+    PositioningNoise as PositioningNoise,
+    PositioningRun as PositioningRun,
+    simulate_positioning as simulate_positioning,
+    Reachability as Reachability,
+    Subgoal as Subgoal,
+    Tap as Tap,
+    make_planner as make_planner,
+    planner as planner,
+    max_rotation_ratio as max_rotation_ratio,
+    one_tap_reachable as one_tap_reachable,
+    two_tap_subgoal as two_tap_subgoal,
     ChainSensitivity as ChainSensitivity,
     NominalTap as NominalTap,
     OffsetTap as OffsetTap,

@@ -27,6 +27,8 @@ LAYERS = {
     "experiments": 6,
     "": 7,  # tapjax/__init__.py: the flat public API
 }
+# uses inside one layer: a planner plans for a device (the cycle check keeps it one-way)
+SAME_LAYER_USES = {"planning": {"devices"}}
 # packages whose modules use the public API only (``import tapjax``), never a subpackage
 PUBLIC_USERS = {"cli", "experiments"}
 BODY_CLASSES = {"Disk", "Ring", "Annulus", "Polygon", "Points", "PressureMap", "Ellipse", "AXISYMMETRIC"}
@@ -128,7 +130,8 @@ def test_imports_respect_the_layers_and_privacy():
             sanctioned = pkg in PUBLIC_USERS and (tpkg == "" or (pkg == "cli" and tpkg == "experiments"))
             if pkg in PUBLIC_USERS and tpkg != pkg and not sanctioned:
                 problems.append(f"{where}: {pkg} uses the public API only, imports {'.'.join(target)}")
-            if tpkg != pkg and LAYERS[tpkg] >= layer and pkg != "" and not sanctioned:
+            same_layer_ok = tpkg in SAME_LAYER_USES.get(pkg, ())
+            if tpkg != pkg and LAYERS[tpkg] >= layer and pkg != "" and not sanctioned and not same_layer_ok:
                 problems.append(f"{where}: layer {layer} ({pkg}) imports layer {LAYERS[tpkg]} ({tpkg})")
             if tpkg != pkg:
                 private = [n for n in names if n.startswith("_") and n != "__version__"]

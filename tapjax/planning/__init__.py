@@ -2,15 +2,39 @@
 limits of Ch. 5).  Planners compose the public physics (:func:`tapjax.tap`,
 :func:`tapjax.solve_slide`, :func:`tapjax.strike_for_twist`,
 :func:`tapjax.directed_ratio_set`) and may import only from ``_core``, ``_geometry``,
-``_sliding``, ``_impact`` and ``_tap``.
+``_sliding``, ``_impact``, ``_tap`` and ``devices`` (a planner plans for a device).
 
-So far: the sensitivity of a tap (section 7.3.2) -- :func:`tap_sensitivity` (the Jacobian
+Reachability and planning (axisymmetric bodies, thesis Ch. 4 and section 7.2):
+:func:`one_tap_reachable` (inside the impact cone and the device's speed range, and why
+not), :func:`max_rotation_ratio` (the reachable displacement cone), :func:`two_tap_subgoal`
+(the closest feasible subgoal, Fig. 7.3) and :func:`make_planner` (``tapjax.planner``: a
+jitted ``plan(pose, goal) -> Tap``; kind ``"exact-two-tap"``; :func:`planner` fills in
+the thesis's set-up, :func:`tapjax.thesis_setup`).  :func:`simulate_positioning` runs a planner in closed
+loop in a perturbed world (the positioning experiments of section 7.2, simulated).
+
+The sensitivity of a tap (section 7.3.2) -- :func:`tap_sensitivity` (the Jacobian
 of a tap's final pose with respect to the striker's offset, angle and speed and to the
 physical parameters, by ``jacfwd`` through the whole tap), :func:`nominal_tap` and
 :func:`offset_tap` (the strike for a wanted displacement, and the tap of a displaced
 striker), :func:`pose_uncertainty` (covariance propagation and error ellipses) and
 :func:`central_impact_sensitivity` (the thesis's hand-assembled chain, Eqs. 7.10-7.22)."""
 
+from .planners import (
+    PLANNED_KINDS as PLANNED_KINDS,
+    PLANNER_KINDS as PLANNER_KINDS,
+    Tap as Tap,
+    make_planner as make_planner,
+    planner as planner,
+)
+from .positioning import PositioningNoise as PositioningNoise, PositioningRun as PositioningRun, simulate_positioning as simulate_positioning
+from .reachability import (
+    REACH_REASONS as REACH_REASONS,
+    Reachability as Reachability,
+    Subgoal as Subgoal,
+    max_rotation_ratio as max_rotation_ratio,
+    one_tap_reachable as one_tap_reachable,
+    two_tap_subgoal as two_tap_subgoal,
+)
 from .sensitivity import (
     PHYSICAL_PARAMETERS as PHYSICAL_PARAMETERS,
     STRIKER_PARAMETERS as STRIKER_PARAMETERS,
@@ -29,4 +53,6 @@ from .sensitivity import (
 
 __all__ = ["tap_sensitivity", "TapSensitivity", "nominal_tap", "NominalTap", "offset_tap", "OffsetTap",
            "pose_uncertainty", "PoseUncertainty", "central_impact_sensitivity", "ChainSensitivity", "thesis_units",
-           "STRIKER_PARAMETERS", "PHYSICAL_PARAMETERS"]
+           "STRIKER_PARAMETERS", "PHYSICAL_PARAMETERS", "Tap", "make_planner", "planner", "PLANNER_KINDS", "PLANNED_KINDS",
+           "REACH_REASONS", "Reachability", "Subgoal", "max_rotation_ratio", "one_tap_reachable", "two_tap_subgoal",
+           "PositioningNoise", "PositioningRun", "simulate_positioning"]

@@ -195,7 +195,7 @@ def _checked_scalar(name, value, low=None, strict=True, unit=""):
 
 def nominal_tap(body, surface, striker, contact_model, *, distance, rotation, direction=0.0, theta0=0.0,
                 tip_radius=0.0, deceleration=0.0, table=None, tol=1e-10, max_iter=40, rtol=DEFAULT_RTOL,
-                throw: bool = False) -> NominalTap:
+                forward: bool = True, throw: bool = False) -> NominalTap:
     """The strike that slides ``body`` (at rest at ``(0, 0, theta0)``) ``distance`` [m]
     along the world direction ``direction`` [rad] while it turns by ``rotation`` [rad].
 
@@ -204,7 +204,8 @@ def nominal_tap(body, surface, striker, contact_model, *, distance, rotation, di
     impulse gives its ratio ``omega0 / |v0|`` inside the friction cone of
     ``contact_model.mu_r``; :func:`tapjax.strike_for_twist` for the striker's speed and
     angle there.  ``tip_radius`` [m] and ``deceleration`` [m/s^2] describe the striker
-    device (they matter only for :func:`offset_tap`).
+    device (they matter only for :func:`offset_tap`).  ``forward=False`` skips the forward
+    tap (``final_pose`` NaN; for callers that need only the strike: the planners).
 
     Returns a :class:`NominalTap`; ``status`` says which step failed (``unreachable``: no
     contact or strike gives the twist), ``throw=True`` raises instead.  ``jit``/``vmap``
@@ -244,8 +245,11 @@ def nominal_tap(body, surface, striker, contact_model, *, distance, rotation, di
     safe_normal = jnp.where(feasible, choice.normal, jnp.array([1.0, 0.0], dtype))
     safe_speed = jnp.where(feasible, setting.speed, 1.0)
     safe_inc = jnp.where(feasible, setting.incidence, 0.0)
-    moved = _tap_pose(body, surface, striker, contact_model, pose, safe_point, safe_normal, safe_speed, safe_inc,
-                      table, rtol)
+    if forward:
+        moved = _tap_pose(body, surface, striker, contact_model, pose, safe_point, safe_normal, safe_speed, safe_inc,
+                          table, rtol)
+    else:
+        moved = _Moved(jnp.full(3, jnp.nan, dtype), jnp.asarray(RESULTS.converged, jnp.int32))
     status = first_failure((sol.status != RESULTS.converged, sol.status),
                            (~feasible, RESULTS.unreachable),
                            (moved.status != RESULTS.converged, moved.status))

@@ -1,0 +1,86 @@
+"""Benchmark: the exact two-tap planner on the thesis's positioning task (section 7.1.1:
+10 mm with 10 deg, aluminium disk, rod tapper) -- a batch of plans (compilation, then
+warm), the plans executed with ``tapjax.tap`` and replanned until done (errors and
+taps), and ``tapjax.simulate_positioning`` in closed loop with striker and world errors
+(success rate, taps; the thesis's exact two-tap runs "consistently" took 5 or fewer).
+
+    python benchmarks/bench_planning.py [--n 1000] [--runs 500] [--quick]
+
+Timings on a shared 2-core machine are inflated by whatever else runs there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+import tapjax as tj  # noqa: E402
+
+
+def _timed(f, *args):
+    t0 = time.perf_counter()
+    out = jax.block_until_ready(f(*args))
+    return out, time.perf_counter() - t0
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--n", type=int, default=1000)
+    p.add_argument("--runs", type=int, default=500)
+    p.add_argument("--quick", action="store_true")
+    a = p.parse_args()
+    n, runs = (50, 20) if a.quick else (a.n, a.runs)
+    s = tj.thesis_setup()
+    table = tj.axisymmetric_table(s.body, s.surface)
+    plan = tj.planner("exact-two-tap", table=table)
+    many = jax.jit(jax.vmap(plan))
+
+    def one_tap(p, t):  # a harmless central tap where none is planned (masked below)
+        return tj.tap(s.body, s.surface, s.device.striker, s.contact_model, pose=p,
+                      contact=jnp.where(t.done, jnp.array([-0.048, 0.0]), t.contact),
+                      normal=jnp.where(t.done, jnp.array([1.0, 0.0]), t.normal),
+                      speed=jnp.where(t.done, 0.2, t.speed), incidence=jnp.where(t.done, 0.0, t.incidence)).final_pose
+
+    execute = jax.jit(jax.vmap(one_tap))
+    rng = np.random.default_rng(0)
+    start = jnp.asarray(np.column_stack([rng.uniform(-0.1, 0.1, (n, 2)), rng.uniform(-3, 3, n)]))
+    ang = rng.uniform(-np.pi, np.pi, n)
+    goal = start + jnp.asarray(np.column_stack([0.01 * np.cos(ang), 0.01 * np.sin(ang), np.full(n, math.radians(10))]))
+    _, t_first = _timed(many, start, goal)
+    _, t_warm = _timed(many, start + 1e-4, goal)
+    print(f"plans: {n} in {t_warm:.2f} s warm ({n / t_warm:,.0f}/s); first call with compilation {t_first:.1f} s")
+    pose, taps = start, np.zeros(n, int)
+    for k in range(3):
+        t = many(pose, goal)
+        if k == 2:
+            break
+        taps += ~np.asarray(t.done)
+        pose = jnp.where(t.done[:, None], pose, execute(pose, t))
+    err = np.array(goal - pose)
+    err[:, 2] = (err[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    print(f"executed with tap and replanned: {np.mean(np.asarray(t.done)):.1%} done, status converged "
+          f"{np.mean(np.asarray(t.status) == 0):.1%}; max error {np.abs(err[:, :2]).max():.2g} m, "
+          f"{np.abs(err[:, 2]).max():.2g} rad; taps histogram {np.bincount(taps).tolist()}")
+    dev = s.device.replace(placement_sd=5e-4, angle_sd=math.radians(1.0), speed_sd=0.02)
+    noise = tj.PositioningNoise(mu=0.05, torque_scale=0.1, e=0.02)
+    sim = jax.jit(jax.vmap(lambda st, g, k: tj.simulate_positioning(plan, s.body, s.surface, dev, st, g, k,
+                                                                    contact_model=s.contact_model, noise=noise,
+                                                                    max_taps=10)))
+    print("closed loop: placement 0.5 mm, angle 1 deg, speed 2 %; mu 5 %, torque scale 10 %, e 0.02 (sd per tap)")
+    for seed in (0, 1):
+        q, dt = _timed(sim, start[:runs], goal[:runs], jax.random.split(jax.random.PRNGKey(seed), runs))
+        taps = np.asarray(q.taps)
+        print(f"  seed {seed}: {runs} runs in {dt:.1f} s{' (with compilation)' if seed == 0 else ' warm'}; success "
+              f"{np.mean(np.asarray(q.success)):.1%}, mean taps {taps.mean():.2f}, <= 5 taps {np.mean(taps <= 5):.1%}, "
+              f"histogram {np.bincount(taps, minlength=11).tolist()}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,153 @@
+r"""Closed-loop positioning in a perturbed world (layer 4; thesis section 7.2: the
+positioning experiments, simulated).
+
+:func:`simulate_positioning` repeats: plan the next tap from the current pose
+(``plan(pose, goal)``, e.g. ``tapjax.planner("exact-two-tap")``), execute it with
+:func:`tapjax.tap` in a world whose parameters differ from the planner's, and replan
+from where the body came to rest -- until the plan says ``done``, the planner fails,
+or ``max_taps`` taps have been made.  Per tap the world draws (normal deviates ``z``):
+
+* the surface's ``mu (1 + s_mu z)`` and ``torque_scale (1 + s_ts z)`` and the restitution
+  ``e + s_e z`` (clipped to ``[0, 1]``; ``mu`` and the torque scale kept above 1 % of
+  their nominal values) -- :class:`PositioningNoise`;
+* the striker's placement ``(i, j)`` [m] (along the outward normal and across it) with
+  the device's ``placement_sd``, its angle with ``angle_sd`` and its speed with the
+  relative ``speed_sd``; with a device ``resolution`` ``(position, angle)`` a uniform
+  rounding error of half a step either way is added to ``i``, ``j`` and the angle.
+  The displaced striker's first contact and arrival speed (its ``deceleration`` over
+  the extra travel, its ``tip_radius``) are those of :func:`tapjax.offset_tap`.
+
+Success is decided on the simulated final pose only: within ``tolerance`` of the goal.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+
+from .._core.pytree import pytree_dataclass, set_fields
+from .._core.status import RESULTS
+from .._core.validation import check_pose, scalar
+from .reachability import check_axisymmetric_planning, wrap_angle
+from .sensitivity import NominalTap, offset_tap
+
+__all__ = ["PositioningNoise", "PositioningRun", "simulate_positioning"]
+
+
+@pytree_dataclass
+class PositioningNoise:
+    """Per-tap perturbations of the world (standard deviations): ``mu`` and
+    ``torque_scale`` relative, ``e`` absolute.  The striker's errors are the device's
+    (``placement_sd``, ``angle_sd``, ``speed_sd``, ``resolution``)."""
+
+    mu: jax.Array = 0.0
+    torque_scale: jax.Array = 0.0
+    e: jax.Array = 0.0
+
+    def __post_init__(self):
+        set_fields(self, mu=scalar("mu", self.mu, low=0.0, strict=False),
+                   torque_scale=scalar("torque_scale", self.torque_scale, low=0.0, strict=False),
+                   e=scalar("e", self.e, low=0.0, strict=False))
+
+
+@pytree_dataclass
+class PositioningRun:
+    """Outcome of :func:`simulate_positioning`.
+
+    poses : ``(max_taps + 1, 3)`` world poses ``(x, y, theta)`` [m, m, rad]: the start,
+        then the rest pose after each tap (repeated once the run has stopped).
+    speeds : ``(max_taps,)`` the commanded striker speeds [m/s] (NaN: no tap).
+    taps : number of taps made; final_pose : the last pose; error : ``goal - final_pose``
+        (rotation wrapped) [m, m, rad].
+    success : the simulated final pose lies within the tolerance of the goal.
+    status : :data:`tapjax.RESULTS`: ``converged`` (success), ``max_steps`` (``max_taps``
+        ran out), the planner's failure (``unreachable``, ...) or the executed tap's.
+    """
+
+    poses: jax.Array
+    speeds: jax.Array
+    taps: jax.Array
+    final_pose: jax.Array
+    error: jax.Array
+    success: jax.Array
+    status: jax.Array
+
+
+def simulate_positioning(plan, body, surface, device, start, goal, key, *, contact_model, max_taps: int = 10,
+                         noise=None, tolerance=(1e-3, math.radians(1.0))) -> PositioningRun:
+    """Position ``body`` from the world pose ``start`` to ``goal`` (``(x, y, theta)`` [m,
+    m, rad]) tap by tap with the planner ``plan`` (module docstring), in a world whose
+    ``surface`` and ``contact_model`` are perturbed per tap by ``noise`` (a
+    :class:`PositioningNoise`; default none) and whose striker errs as ``device`` says.
+    ``key``: a ``jax.random`` key (the run is a pure function of it).
+
+    ``max_taps`` (static) bounds the loop (a ``lax.scan``: the compiled cost is that of
+    ``max_taps`` plans and taps).  ``jit``/``vmap`` over ``start``, ``goal`` and ``key``
+    (Monte-Carlo: ``jax.vmap`` over keys); no derivatives.  Returns a
+    :class:`PositioningRun`; never raises on traced input.  Axisymmetric bodies (the
+    planners' domain).
+    """
+    check_axisymmetric_planning(body, surface, device, contact_model)
+    if not callable(plan):
+        raise TypeError("plan must be a planner: a callable plan(pose, goal) -> Tap (tapjax.planner)")
+    noise = PositioningNoise() if noise is None else noise
+    if not isinstance(noise, PositioningNoise):
+        raise TypeError(f"noise must be a tapjax.PositioningNoise, got {type(noise).__name__}")
+    n_taps = int(max_taps)
+    if n_taps < 1:
+        raise ValueError(f"max_taps must be an integer >= 1, got {max_taps}")
+    tol = jnp.asarray(tolerance, dtype=jnp.result_type(float))
+    if tol.shape != (2,):
+        raise ValueError(f"tolerance must be (position [m], angle [rad]), got {tolerance!r}")
+    start, goal = check_pose(start, "start"), check_pose(goal, "goal")
+    res_pos, res_ang = device.resolution[0], device.resolution[1]
+
+    def within(pose):
+        err = goal - pose
+        return (jnp.sqrt(jnp.sum(err[:2] ** 2)) <= tol[0]) & (jnp.abs(wrap_angle(err[2])) <= tol[1])
+
+    def step(carry, key):
+        pose, stopped, status, taps = carry
+        t = plan(pose, goal)
+        k_world, k_dev, k_res = jax.random.split(key, 3)
+        z = jax.random.normal(k_world, (3,), pose.dtype)
+        surf = surface.replace(mu=jnp.maximum(surface.mu * (1.0 + noise.mu * z[0]), 0.01 * surface.mu),
+                               torque_scale=jnp.maximum(surface.torque_scale * (1.0 + noise.torque_scale * z[1]),
+                                                        0.01 * surface.torque_scale))
+        model = contact_model.replace(e=jnp.clip(contact_model.e + noise.e * z[2], 0.0, 1.0))
+        zd = jax.random.normal(k_dev, (4,), pose.dtype)
+        q = jax.random.uniform(k_res, (3,), pose.dtype, -0.5, 0.5)
+        go = ~stopped & ~t.done & (t.status == RESULTS.converged)
+        deviation = jnp.stack([device.placement_sd * zd[0] + res_pos * q[0],
+                               device.placement_sd * zd[1] + res_pos * q[1],
+                               device.angle_sd * zd[2] + res_ang * q[2],
+                               device.speed_sd * zd[3] * jnp.where(go, t.speed, 0.0)])
+        safe = lambda a, default: jnp.where(go, a, default)  # noqa: E731 (a harmless tap where none is made)
+        R = body.boundary_radius
+        contact = safe(t.contact, jnp.stack([-R, jnp.zeros_like(R)]))
+        normal = safe(t.normal, jnp.array([1.0, 0.0], pose.dtype))
+        nominal = NominalTap(safe(t.twist0, jnp.zeros(3, pose.dtype)),
+                             body.boundary_parameter(jnp.arctan2(contact[1], contact[0])), contact, normal,
+                             safe(t.speed, 0.1), safe(t.incidence, 0.0), jnp.asarray(0, jnp.int32), pose,
+                             jnp.zeros((), pose.dtype), jnp.zeros(3, pose.dtype), device.tip_radius,
+                             device.deceleration, jnp.full(3, jnp.nan, pose.dtype),
+                             jnp.asarray(RESULTS.converged, jnp.int32))
+        moved = offset_tap(body, surf, device.striker, model, nominal, deviation)
+        new_pose = jnp.where(go & (moved.status == RESULTS.converged), moved.final_pose, pose)
+        new_status = jnp.select([stopped, t.done, t.status != RESULTS.converged, moved.status != RESULTS.converged],
+                                [status, RESULTS.converged, t.status, moved.status], RESULTS.max_steps)
+        new_stopped = stopped | ~go | (moved.status != RESULTS.converged)
+        out = (new_pose, jnp.where(go, t.speed, jnp.nan))
+        return (new_pose, new_stopped, new_status.astype(jnp.int32), taps + go.astype(jnp.int32)), out
+
+    init = (start, jnp.asarray(False), jnp.asarray(RESULTS.max_steps, jnp.int32), jnp.asarray(0, jnp.int32))
+    (pose, stopped, status, taps), (poses, speeds) = jax.lax.scan(step, init, jax.random.split(key, n_taps))
+    # the last tap's pose has not been judged by the planner yet: success is the pose's
+    ok = within(pose)
+    status = jnp.where(ok, RESULTS.converged, jnp.where(status == RESULTS.converged, RESULTS.not_converged,
+                                                        status)).astype(jnp.int32)
+    err = goal - pose
+    err = err.at[2].set(wrap_angle(err[2]))
+    return PositioningRun(jnp.concatenate([start[None], poses]), speeds, taps, pose, err, ok, status)
