@@ -73,6 +73,7 @@ def test_no_recompilation_when_tolerances_bounds_or_values_change():
     assert _trajectory_jit._cache_size() == n
 
 
+@pytest.mark.slow  # default-run budget: ~15 s
 def test_eigendirection_gradient_matches_finite_differences():
     def ratio(ts, radius):
         return tj.eigendirection(tj.disk(radius, 0.1), tj.Surface(0.25, torque_scale=ts))[0]

@@ -43,6 +43,7 @@ def test_trajectory_at_arbitrary_times_matches_a_time_domain_reference():
     np.testing.assert_allclose(np.asarray(tr.twists)[1:-1], np.stack(ref[:3], -1)[1:-1], atol=1e-6 * np.abs(twist).max())
 
 
+@pytest.mark.slow  # default-run budget: ~10 s
 def test_radial_support_loads_are_the_weighted_reference_loads():
     """RadialSupport's loads = sum of uniform-pressure bins and the rim, against the
     independent quadrature of tests/reference.py (annuli, ring)."""

@@ -140,18 +140,23 @@ def _batch(cols, g, max_steps, time_tol, n_impacts, lanes):
         return p, _loop(p, init, n_impacts, False)
 
     def init(i):
-        return lane(i)[1][0]
+        """The lane's carry: its parameters (computed once, not on every pass) and loop
+        state."""
+        p, (c0, _, _) = lane(i)
+        return p, c0
 
-    def advance(i, c):
-        _, (_, cond, body) = lane(i)
+    def advance(i, pc):
+        p, c = pc
+        unused = dict(gap=p["A"], velocity=p["A"], position=p["A"])  # (only the loop's start needs it)
+        _, cond, body = _loop(p, unused, n_impacts, False)
         run = cond(c)
         c = jax.tree_util.tree_map(lambda a, b: jnp.where(run, a, b), body(c), c)
-        return c, ~cond(c)
+        return (p, c), ~cond(c)
 
-    def result(i, c):
-        return _result(lane(i)[0], c, n_impacts)
+    def result(i, pc):
+        return _result(pc[0], pc[1], n_impacts)
 
-    shapes = jax.eval_shape(lambda i: _result(lane(i)[0], init(i), n_impacts), 0)
+    shapes = jax.eval_shape(lambda i: result(i, init(i)), 0)
 
     def empty(s):
         fill = jnp.nan if jnp.issubdtype(s.dtype, jnp.floating) else 0
