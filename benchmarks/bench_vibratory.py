@@ -51,7 +51,6 @@ def main():
         strikers = jax.vmap(tj.StrikerMotion)(A, w, V, jnp.full_like(A, 0.3))
         return tj.simulate_tapping_batch(strikers, mu, e, n_impacts=a.impacts, velocity0=2 * V, lanes=a.lanes)
 
-
     @jax.jit
     @jax.vmap
     def vmapped(A, w, V, mu, e):  # (on the default device)
