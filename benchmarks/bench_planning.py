@@ -4,7 +4,12 @@ warm), the plans executed with ``tapjax.tap`` and replanned until done (errors a
 taps), and ``tapjax.simulate_positioning`` in closed loop with striker and world errors
 (success rate, taps; the thesis's exact two-tap runs "consistently" took 5 or fewer).
 
-    python benchmarks/bench_planning.py [--n 1000] [--runs 500] [--quick]
+    python benchmarks/bench_planning.py [--n 1000] [--runs 500] [--quick] [--kind KIND ...]
+
+``--kind`` (repeatable: ``exact-two-tap``, ``conservative-two-tap``, ``multi-tap``,
+``expected-distance``) times only the closed loop of those planners: planner
+construction, compilation (a 2-run batch) and ``--runs`` runs warm, in the world of
+``experiments/positioning_monte_carlo.py``.
 
 Timings on a shared 2-core machine are inflated by whatever else runs there.
 """
@@ -35,7 +40,10 @@ def main():
     p.add_argument("--n", type=int, default=1000)
     p.add_argument("--runs", type=int, default=500)
     p.add_argument("--quick", action="store_true")
+    p.add_argument("--kind", action="append", default=None)
     a = p.parse_args()
+    if a.kind:
+        return closed_loop(a.kind, 20 if a.quick else a.runs)
     n, runs = (50, 20) if a.quick else (a.n, a.runs)
     s = tj.thesis_setup()
     table = tj.axisymmetric_table(s.body, s.surface)
@@ -80,6 +88,36 @@ def main():
         print(f"  seed {seed}: {runs} runs in {dt:.1f} s{' (with compilation)' if seed == 0 else ' warm'}; success "
               f"{np.mean(np.asarray(q.success)):.1%}, mean taps {taps.mean():.2f}, <= 5 taps {np.mean(taps <= 5):.1%}, "
               f"histogram {np.bincount(taps, minlength=11).tolist()}")
+
+
+def closed_loop(kinds, runs):
+    from tapjax.experiments import positioning_monte_carlo as mc
+
+    s = tj.thesis_setup()
+    table = tj.axisymmetric_table(s.body, s.surface)
+    dev = s.device.replace(**mc.WORLD)
+    noise = tj.PositioningNoise(**mc.NOISE)
+    psd = (mc.NOISE["mu"] * 0.17, mc.NOISE["torque_scale"] * 3.64, mc.NOISE["e"])
+    rng = np.random.default_rng(0)
+    start = jnp.asarray(np.column_stack([rng.uniform(-0.1, 0.1, (runs, 2)), rng.uniform(-3, 3, runs)]))
+    ang = rng.uniform(-np.pi, np.pi, runs)
+    goal = start + jnp.asarray(np.column_stack([0.01 * np.cos(ang), 0.01 * np.sin(ang),
+                                                np.full(runs, math.radians(10))]))
+    keys = jax.random.split(jax.random.PRNGKey(0), runs)
+    for kind in kinds:
+        t0 = time.perf_counter()
+        extra = dict(device=dev, parameter_sd=psd) if kind == "expected-distance" else {}
+        plan = tj.planner(kind, table=table, **extra)
+        t_make = time.perf_counter() - t0
+        sim = jax.jit(jax.vmap(lambda st, g, k: tj.simulate_positioning(plan, s.body, s.surface, dev, st, g, k,
+                                                                        contact_model=s.contact_model, noise=noise,
+                                                                        max_taps=mc.MAX_TAPS)))
+        _, t_compile = _timed(sim, start[:2], goal[:2], keys[:2])
+        q, dt = _timed(sim, start, goal, keys)
+        taps = np.asarray(q.taps)[np.asarray(q.success)]
+        print(f"{kind}: planner {t_make:.1f} s, compile+2 runs {t_compile:.1f} s, {runs} runs warm {dt:.1f} s; "
+              f"success {np.mean(np.asarray(q.success)):.1%}, taps median {np.median(taps):.0f} p90 "
+              f"{np.percentile(taps, 90):.0f} worst {taps.max()}, mean replans {np.mean(np.asarray(q.replans)):.2f}")
 
 
 if __name__ == "__main__":

@@ -253,12 +253,8 @@ def test_reachability_input_errors():
 
 
 def test_planner_kinds_and_options():
-    with pytest.raises(ValueError, match="exact-two-tap") as err:
-        tj.planner("multi-tap")
-    assert "not implemented yet" in str(err.value)
-    for kind in ("conservative-two-tap", "expected-distance", "nonsense"):
-        with pytest.raises(ValueError, match="exact-two-tap"):
-            tj.planner(kind)
+    with pytest.raises(ValueError, match="exact-two-tap"):
+        tj.planner("nonsense")
     with pytest.raises(ValueError, match="tolerance"):
         tj.planner("exact-two-tap", tolerance=(1e-3, -1.0))
     with pytest.raises(ValueError, match="table=False"):

@@ -22,8 +22,28 @@ thesis's experiments tapped towards it), ``cone_margin``, ``candidates`` (see
 built for this body and surface is used as it is; False: direct integration, needed for
 rings, much slower).
 
-Not implemented (they raise ``ValueError`` naming the implemented kinds):
-``"conservative-two-tap"`` (7.2.2), ``"multi-tap"`` (7.2.3) and ``"expected-distance"``.
+``"conservative-two-tap"`` (7.2.2, Eq. 7.2), ``"multi-tap"`` (7.2.3, Eq. 7.3, the cone
+sequence of Figs. 7.9-7.12) and ``"expected-distance"`` (beyond the thesis: each tap
+minimises the probability of missing the tolerance under the linearised error
+propagation of :func:`tapjax.tap_sensitivity`) are in
+:mod:`tapjax.planning.error_planners` (their derivations there).  Their options:
+``tolerance``, ``away`` (default True: taps away from the goal allowed, as in the thesis's
+third experiment), ``cone_margin``, ``table``; ``rotation_error`` (the error model's
+constant: ``e_theta`` of Eq. 7.2, dimensionless, default 0.25; ``e_x`` of Eq. 7.3 [rad/m],
+default 0.1 deg/mm -- about twice the rotation spread per translation of Table 6.8's
+aluminium-disk runs), ``levels`` (multi-tap cones built, default 12), ``points`` (its u
+grid, default 161), ``candidates`` (tap lengths per direction of the expected-distance
+planner, default 24; x1 grid of the conservative one: 8 times that), ``parameter_sd``
+(expected-distance: standard deviations of ``(mu, torque_scale, e)``, default the
+spreads of :data:`THESIS_PARAMETER_SD`), ``tap_cost`` (expected-distance: the miss
+probability one extra tap is worth, default 0.01).  They are pytrees
+(:class:`~tapjax.planning.error_planners.ErrorPlanner`) called as ``plan(pose, goal,
+tolerance=None)``: a new tolerance is traced (no recompilation).
+
+Every ``Tap`` carries ``taps_left``: the taps the plan expects to need from this pose
+(0 done, 1 the goal directly, 2 a two-tap plan, ``k`` the multi-tap cone, ``-1`` unknown
+or failed); :func:`tapjax.simulate_positioning` counts a *replan* where it does not fall
+by one per tap.
 """
 
 from __future__ import annotations
@@ -34,53 +54,21 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._core.pytree import pytree_dataclass
 from .._core.status import RESULTS
 from .._core.validation import check_pose
 from .._sliding.integrator import DEFAULT_RTOL
-from .._sliding.slide import check_table
-from .._sliding.table import axisymmetric_table, check_tabulable
 from ..devices.device import thesis_setup
+from ._tap_plan import THESIS_PARAMETER_SD, Tap, masked_tap, resolve_table
+from .error_planners import make_error_planner
 from .reachability import _search, check_axisymmetric_planning, scale_unit_tap, wrap_angle
 
-__all__ = ["Tap", "make_planner", "planner", "PLANNER_KINDS", "PLANNED_KINDS"]
+__all__ = ["Tap", "make_planner", "planner", "PLANNER_KINDS", "PLANNED_KINDS", "THESIS_PARAMETER_SD"]
 
 #: The planners that exist (``make_planner(kind)``).
-PLANNER_KINDS = ("exact-two-tap",)
-#: Planners of thesis section 7.2 not implemented yet (asking for one raises ``ValueError``).
-PLANNED_KINDS = ("conservative-two-tap", "multi-tap", "expected-distance")
+PLANNER_KINDS = ("exact-two-tap", "conservative-two-tap", "multi-tap", "expected-distance")
+#: Planners of thesis section 7.2 not implemented yet (none left).
+PLANNED_KINDS = ()
 
-
-@pytree_dataclass
-class Tap:
-    """The next tap of a plan (:func:`make_planner`).
-
-    twist0 : the initial twist the tap should give, world frame [m/s, m/s, rad/s].
-    contact, normal : where to strike, body frame at the current pose [m] (inward unit
-        normal).
-    incidence : angle of the striker from the inward normal [rad, CCW].
-    speed : the striker command, its speed at the contact [m/s].
-    done : the pose is already within the tolerance of the goal (then ``twist0 = 0``,
-        ``speed = 0`` and the contact, normal and incidence are NaN: no tap).
-    status : :data:`tapjax.RESULTS`: ``converged`` (a tap was planned, or done),
-        ``unreachable`` (no one-tap or two-tap plan within the device's range: the fields
-        are NaN), ``not_converged`` (an inverse solve failed), ``invalid_input``.
-
-    Execute it with ``tapjax.tap(body, surface, device.striker, contact_model, pose=pose,
-    contact=t.contact, normal=t.normal, speed=t.speed, incidence=t.incidence)``.
-    """
-
-    twist0: jax.Array
-    contact: jax.Array
-    normal: jax.Array
-    incidence: jax.Array
-    speed: jax.Array
-    done: jax.Array
-    status: jax.Array
-
-    @property
-    def converged(self):
-        return self.status == RESULTS.converged
 
 
 def _tolerance(tolerance):
@@ -91,7 +79,7 @@ def _tolerance(tolerance):
 
 
 def make_planner(kind, body, surface, device, contact_model, *, tolerance=(1e-3, math.radians(1.0)), table=True,
-                 away: bool = False, cone_margin=1e-3, candidates: int = 48):
+                 away=None, cone_margin=1e-3, candidates=None, **options):
     """A planner of ``kind`` for ``body`` on ``surface`` struck by ``device`` (a
     :class:`tapjax.Device`) through ``contact_model``: a jitted ``plan(pose, goal) -> Tap``
     (module docstring for the kinds and options).
@@ -104,22 +92,18 @@ def make_planner(kind, body, surface, device, contact_model, *, tolerance=(1e-3,
     poses and goals do not recompile.
     """
     if kind not in PLANNER_KINDS:
-        extra = f" ({kind!r} is not implemented yet)" if kind in PLANNED_KINDS else ""
-        raise ValueError(f"kind must be one of the implemented planners {PLANNER_KINDS}, got {kind!r}{extra}; "
-                         f"not implemented yet: {PLANNED_KINDS}")
+        raise ValueError(f"kind must be one of the planners {PLANNER_KINDS}, got {kind!r}")
     check_axisymmetric_planning(body, surface, device, contact_model)
     tol = _tolerance(tolerance)
-    if table is True:
-        try:
-            check_tabulable(body)
-        except TypeError as err:
-            raise ValueError(f"{err}: make the planner with table=False") from None
-        tab = axisymmetric_table(body, surface)
-    elif table is False or table is None:
-        tab = None
-    else:
-        check_table(table, body, surface)
-        tab = table
+    if kind != "exact-two-tap":
+        return make_error_planner(kind, body, surface, device, contact_model, tolerance=tol, table=table,
+                                  away=True if away is None else bool(away), cone_margin=cone_margin,
+                                  candidates=24 if candidates is None else candidates, **options)
+    if options:
+        raise ValueError(f"unknown options for kind 'exact-two-tap': {sorted(options)}")
+    away = False if away is None else bool(away)
+    candidates = 48 if candidates is None else int(candidates)
+    tab = resolve_table(table, body, surface, direct_ok=True, hint="make the planner with table=False")
 
     def plan(pose, goal):
         pose, goal = check_pose(pose, "pose"), check_pose(goal, "goal")
@@ -136,12 +120,8 @@ def make_planner(kind, body, surface, device, contact_model, *, tolerance=(1e-3,
                                                                    jnp.arctan2(target[1], target[0]), pose[2])
         ok = (found.direct | found.subgoal.found) & (found.unit.status == RESULTS.converged)
         failed = jnp.where(found.failed_solve, RESULTS.not_converged, RESULTS.unreachable)
-        status = jnp.select([~valid, done | ok], [RESULTS.invalid_input, RESULTS.converged], failed)
-        planned = ok & ~done & valid
-        nan = jnp.nan
-        return Tap(jnp.where(planned, twist0, jnp.where(done, 0.0, nan)), jnp.where(planned, contact, nan),
-                   jnp.where(planned, normal, nan), jnp.where(planned, incidence, nan),
-                   jnp.where(planned, speed, jnp.where(done, 0.0, nan)), done & valid, status.astype(jnp.int32))
+        return masked_tap(valid, done, ok, failed, twist0, contact, normal, incidence, speed,
+                          jnp.where(found.direct, 1, 2), target)
 
     return jax.jit(plan)
 

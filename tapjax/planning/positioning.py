@@ -12,12 +12,25 @@ or ``max_taps`` taps have been made.  Per tap the world draws (normal deviates `
   their nominal values) -- :class:`PositioningNoise`;
 * the striker's placement ``(i, j)`` [m] (along the outward normal and across it) with
   the device's ``placement_sd``, its angle with ``angle_sd`` and its speed with the
-  relative ``speed_sd``; with a device ``resolution`` ``(position, angle)`` a uniform
-  rounding error of half a step either way is added to ``i``, ``j`` and the angle.
+  relative ``speed_sd``; with a device ``resolution`` ``(position, angle)`` the striker's
+  requested position is rounded in the *world* frame (thesis section 7.3.1): a uniform
+  error of half a step either way in world ``x`` and ``y``, turned into ``(i, j)`` by the
+  strike's world normal, and half an angle step either way on the angle;
+* the camera (``PositioningNoise.vision_position`` [m] per axis, ``vision_angle``
+  [rad]): the planner sees the pose plus a normal error, drawn again before every plan.
+  The striker is placed relative to the pose the camera saw, so the position error
+  also displaces it relative to the body, and its body-frame contact is turned by the
+  angle error.
   The displaced striker's first contact and arrival speed (its ``deceleration`` over
   the extra travel, its ``tip_radius``) are those of :func:`tapjax.offset_tap`.
 
-Success is decided on the simulated final pose only: within ``tolerance`` of the goal.
+Success is decided on the simulated final pose only: within ``tolerance`` of the goal
+(``observed_done`` says whether the planner -- through the camera -- believed it was done).
+A displaced striker that misses the body (``offset_tap``'s ``unreachable``: the thesis's
+rounding to 15 mm can put the rod beside the disk) moves nothing; the tap counts and the
+planner replans.
+A *replan* is a tap after the first whose plan's ``taps_left`` is not one less than the
+previous plan's (the previous plan did not bring the body where it expected).
 """
 
 from __future__ import annotations
@@ -29,6 +42,7 @@ import jax.numpy as jnp
 
 from .._core.pytree import pytree_dataclass, set_fields
 from .._core.status import RESULTS
+from .._core.safe_math import perp, rotate
 from .._core.validation import check_pose, scalar
 from .reachability import check_axisymmetric_planning, wrap_angle
 from .sensitivity import NominalTap, offset_tap
@@ -39,17 +53,22 @@ __all__ = ["PositioningNoise", "PositioningRun", "simulate_positioning"]
 @pytree_dataclass
 class PositioningNoise:
     """Per-tap perturbations of the world (standard deviations): ``mu`` and
-    ``torque_scale`` relative, ``e`` absolute.  The striker's errors are the device's
+    ``torque_scale`` relative, ``e`` absolute; the camera's ``vision_position`` [m, per
+    axis] and ``vision_angle`` [rad].  The striker's errors are the device's
     (``placement_sd``, ``angle_sd``, ``speed_sd``, ``resolution``)."""
 
     mu: jax.Array = 0.0
     torque_scale: jax.Array = 0.0
     e: jax.Array = 0.0
+    vision_position: jax.Array = 0.0
+    vision_angle: jax.Array = 0.0
 
     def __post_init__(self):
         set_fields(self, mu=scalar("mu", self.mu, low=0.0, strict=False),
                    torque_scale=scalar("torque_scale", self.torque_scale, low=0.0, strict=False),
-                   e=scalar("e", self.e, low=0.0, strict=False))
+                   e=scalar("e", self.e, low=0.0, strict=False),
+                   vision_position=scalar("vision_position", self.vision_position, low=0.0, strict=False, unit=" m"),
+                   vision_angle=scalar("vision_angle", self.vision_angle, low=0.0, strict=False, unit=" rad"))
 
 
 @pytree_dataclass
@@ -64,6 +83,11 @@ class PositioningRun:
     success : the simulated final pose lies within the tolerance of the goal.
     status : :data:`tapjax.RESULTS`: ``converged`` (success), ``max_steps`` (``max_taps``
         ran out), the planner's failure (``unreachable``, ...) or the executed tap's.
+    taps_left : ``(max_taps,)`` the plans' ``Tap.taps_left`` (-1: no tap).
+    replans : number of replans (module docstring).
+    observed_done : the planner declared the goal reached (from the camera's pose).
+    planned : ``(max_taps, 3)`` the displacement each tap was planned to make (world,
+        from the pose the camera saw; NaN: no tap) [m, m, rad].
     """
 
     poses: jax.Array
@@ -73,6 +97,10 @@ class PositioningRun:
     error: jax.Array
     success: jax.Array
     status: jax.Array
+    taps_left: jax.Array = None
+    replans: jax.Array = None
+    observed_done: jax.Array = None
+    planned: jax.Array = None
 
 
 def simulate_positioning(plan, body, surface, device, start, goal, key, *, contact_model, max_taps: int = 10,
@@ -109,9 +137,12 @@ def simulate_positioning(plan, body, surface, device, start, goal, key, *, conta
         return (jnp.sqrt(jnp.sum(err[:2] ** 2)) <= tol[0]) & (jnp.abs(wrap_angle(err[2])) <= tol[1])
 
     def step(carry, key):
-        pose, stopped, status, taps = carry
-        t = plan(pose, goal)
-        k_world, k_dev, k_res = jax.random.split(key, 3)
+        pose, stopped, status, taps, prev_left, replans, seen_done = carry
+        k_world, k_dev, k_res, k_cam = jax.random.split(key, 4)
+        zc = jax.random.normal(k_cam, (3,), pose.dtype)
+        cam = jnp.stack([noise.vision_position * zc[0], noise.vision_position * zc[1], noise.vision_angle * zc[2]])
+        seen = pose + cam
+        t = plan(seen, goal)
         z = jax.random.normal(k_world, (3,), pose.dtype)
         surf = surface.replace(mu=jnp.maximum(surface.mu * (1.0 + noise.mu * z[0]), 0.01 * surface.mu),
                                torque_scale=jnp.maximum(surface.torque_scale * (1.0 + noise.torque_scale * z[1]),
@@ -120,14 +151,20 @@ def simulate_positioning(plan, body, surface, device, start, goal, key, *, conta
         zd = jax.random.normal(k_dev, (4,), pose.dtype)
         q = jax.random.uniform(k_res, (3,), pose.dtype, -0.5, 0.5)
         go = ~stopped & ~t.done & (t.status == RESULTS.converged)
-        deviation = jnp.stack([device.placement_sd * zd[0] + res_pos * q[0],
-                               device.placement_sd * zd[1] + res_pos * q[1],
-                               device.angle_sd * zd[2] + res_ang * q[2],
-                               device.speed_sd * zd[3] * jnp.where(go, t.speed, 0.0)])
         safe = lambda a, default: jnp.where(go, a, default)  # noqa: E731 (a harmless tap where none is made)
         R = body.boundary_radius
-        contact = safe(t.contact, jnp.stack([-R, jnp.zeros_like(R)]))
-        normal = safe(t.normal, jnp.array([1.0, 0.0], pose.dtype))
+        # the commanded contact, body frame at the seen orientation -> the true body frame
+        contact = rotate(safe(t.contact, jnp.stack([-R, jnp.zeros_like(R)])), cam[2])
+        normal = rotate(safe(t.normal, jnp.array([1.0, 0.0], pose.dtype)), cam[2])
+        # world offset of the striker from where it should be relative to the true body:
+        # the camera's position error plus the world-frame rounding of its placement
+        offset = cam[:2] + res_pos * q[:2]
+        n_world = rotate(normal, pose[2])
+        ij = jnp.stack([-jnp.sum(offset * n_world), jnp.sum(offset * perp(n_world))])
+        deviation = jnp.stack([device.placement_sd * zd[0] + ij[0],
+                               device.placement_sd * zd[1] + ij[1],
+                               device.angle_sd * zd[2] + res_ang * q[2],
+                               device.speed_sd * zd[3] * jnp.where(go, t.speed, 0.0)])
         nominal = NominalTap(safe(t.twist0, jnp.zeros(3, pose.dtype)),
                              body.boundary_parameter(jnp.arctan2(contact[1], contact[0])), contact, normal,
                              safe(t.speed, 0.1), safe(t.incidence, 0.0), jnp.asarray(0, jnp.int32), pose,
@@ -135,19 +172,33 @@ def simulate_positioning(plan, body, surface, device, start, goal, key, *, conta
                              device.deceleration, jnp.full(3, jnp.nan, pose.dtype),
                              jnp.asarray(RESULTS.converged, jnp.int32))
         moved = offset_tap(body, surf, device.striker, model, nominal, deviation)
+        # a displaced striker that misses the body (``unreachable``) leaves it where it
+        # was: the tap counts and the loop replans; any other failure stops the run
+        broke = (moved.status != RESULTS.converged) & (moved.status != RESULTS.unreachable)
         new_pose = jnp.where(go & (moved.status == RESULTS.converged), moved.final_pose, pose)
-        new_status = jnp.select([stopped, t.done, t.status != RESULTS.converged, moved.status != RESULTS.converged],
+        new_status = jnp.select([stopped, t.done, t.status != RESULTS.converged, broke],
                                 [status, RESULTS.converged, t.status, moved.status], RESULTS.max_steps)
-        new_stopped = stopped | ~go | (moved.status != RESULTS.converged)
-        out = (new_pose, jnp.where(go, t.speed, jnp.nan))
-        return (new_pose, new_stopped, new_status.astype(jnp.int32), taps + go.astype(jnp.int32)), out
+        new_stopped = stopped | ~go | broke
+        left = jnp.where(go, -1 if t.taps_left is None else t.taps_left, -1).astype(jnp.int32)
+        replan = go & (taps > 0) & ((prev_left < 1) | (left != prev_left - 1))
+        target = jnp.full(3, jnp.nan, pose.dtype) if t.target is None else t.target
+        planned = jnp.where(go, target, jnp.nan)
+        out = (new_pose, jnp.where(go, t.speed, jnp.nan), left, planned)
+        return (new_pose, new_stopped, new_status.astype(jnp.int32), taps + go.astype(jnp.int32),
+                jnp.where(go, left, prev_left), replans + replan.astype(jnp.int32),
+                seen_done | (~stopped & t.done)), out
 
-    init = (start, jnp.asarray(False), jnp.asarray(RESULTS.max_steps, jnp.int32), jnp.asarray(0, jnp.int32))
-    (pose, stopped, status, taps), (poses, speeds) = jax.lax.scan(step, init, jax.random.split(key, n_taps))
+    zero = jnp.asarray(0, jnp.int32)
+    init = (start, jnp.asarray(False), jnp.asarray(RESULTS.max_steps, jnp.int32), zero, jnp.asarray(-1, jnp.int32),
+            zero, jnp.asarray(False))
+    (pose, stopped, status, taps, _, replans, seen_done), (poses, speeds, lefts, planned) = jax.lax.scan(
+        step, init, jax.random.split(key, n_taps))
     # the last tap's pose has not been judged by the planner yet: success is the pose's
     ok = within(pose)
     status = jnp.where(ok, RESULTS.converged, jnp.where(status == RESULTS.converged, RESULTS.not_converged,
                                                         status)).astype(jnp.int32)
     err = goal - pose
     err = err.at[2].set(wrap_angle(err[2]))
-    return PositioningRun(jnp.concatenate([start[None], poses]), speeds, taps, pose, err, ok, status)
+    return PositioningRun(jnp.concatenate([start[None], poses]), speeds, taps, pose, err, ok, status, lefts, replans,
+                          seen_done, planned)
+

@@ -1,0 +1,317 @@
+"""Closed-loop positioning of the aluminium disk, Monte Carlo -- thesis sections 7.1-7.2
+(exact two-tap, conservative two-tap, multi-tap plans), section 7.3.1 (the striker's
+position rounded to 10 mm / 5 deg and 15 mm / 10 deg) and the expected-distance planner
+(beyond the thesis), in a perturbed world (:func:`tapjax.simulate_positioning`).
+
+Set-up (thesis sections 5.2.5, 6.4, 7.1.1; :func:`tapjax.thesis_setup`): aluminium disk
+48 mm, 245.5 g on formica, mu 0.17, torque scale 3.64; the rod tapper 113.8 g, e 0.86,
+ball tip 5.5 mm; device range 1.7-35 mm of central translation.  Task: 10 mm with 10 deg
+(about three times the rotation one 10 mm tap can give with the thesis's fitted impact;
+here about 1.4 times, with the rigid-body impact of tapjax), tolerance 1 mm and 1 deg;
+start poses and directions random (by the disk's symmetry they do not matter).
+
+The world, per tap (standard deviations; sources):
+
+* striker speed 2.5 % -- Table 6.9: the measured v0 of the aluminium-disk runs A-D vary
+  by 1.1 %, 3.3 %, 4.2 %, 1.4 % (run sd / mean);
+* mu 3 %, torque scale 10 % -- Table 6.8: the differences between the measured
+  displacements and those simulated from the measured v0 vary by 1-3 % in translation
+  and 3-14 % in rotation (what the slide adds to the impact's spread);
+* e 0.02 (Table 6.14's spread of e at one speed is of this order);
+* striker placement 0.5 mm and angle 0.5 deg (the Adept's placement relative to a body
+  the camera located to 0.5-1 mm, section 7.1.1: the placement error *relative to the
+  body* is the camera's; the thesis prints no number for the angle);
+* world "vision": the camera as well, 0.25 mm per axis and 0.25 deg (section 7.1.1's
+  0.5-1 mm accuracy read as a 2-4 sigma bound); success is then judged on the simulated
+  pose (the thesis's runs were judged by the camera: both are printed).
+
+The planners' error models: conservative two-tap ``e_theta = 0.25`` (Eq. 7.2; twice
+the rotation spread of Table 6.8), multi-tap ``e_x = 0.1 deg/mm`` (Eq. 7.3; about twice
+Table 6.8's rotation spread per translation), expected-distance: the world's spreads
+(device errors and ``parameter_sd``) propagated through jacfwd of the tap.
+
+Figures (``run(..., quick)`` writes them; ``--plot DIR`` of the command line too): one
+run per planner in the style of Figs. 7.4-7.15 (Cartesian view, the goal to the right of
+the start, and the configuration-space view: position along the start-goal line and
+rotation; intended taps dotted with a grey dot, actual taps black with the tap number),
+the multi-tap cone sequence (Fig. 7.11) and the conservative error segments (Fig. 7.6),
+and the histogram of taps.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+NAME = "positioning-monte-carlo"
+THESIS = "Sec. 7.1-7.2 (Figs. 7.3-7.14), Sec. 7.3.1 (Fig. 7.15): positioning experiments, simulated"
+
+TASK = (0.010, math.radians(10.0))
+TOL = (1e-3, math.radians(1.0))
+MAX_TAPS = 12
+WORLD = dict(placement_sd=0.5e-3, angle_sd=math.radians(0.5), speed_sd=0.025)
+NOISE = dict(mu=0.03, torque_scale=0.10, e=0.02)
+VISION = dict(vision_position=0.25e-3, vision_angle=math.radians(0.25))
+THESIS_SAYS = {
+    "exact-two-tap": "consistently 5 or fewer taps; replanning common (Fig. 7.5: taps 2, 3, 5)",
+    "conservative-two-tap": "not as good as exact: most runs about 5 taps, worst 11 (Fig. 7.8)",
+    "multi-tap": "most consistent: all but one run 5 taps, no replanning",
+    "expected-distance": "(not in the thesis)",
+    "round 10 mm / 5 deg": "goal always reached; typically 5-6 taps",
+    "round 15 mm / 10 deg": "goal always reached; typically 5-6 taps (Fig. 7.15)",
+}
+
+
+def _stats(runs, max_taps):
+    ok = np.asarray(runs.success)
+    taps = np.asarray(runs.taps)
+    reached = taps[ok]
+    rep = np.asarray(runs.replans)
+    pct = lambda q: float(np.percentile(reached, q)) if reached.size else float("nan")  # noqa: E731
+    return dict(n=int(ok.size), success=float(ok.mean()), within10=float(np.mean(ok & (taps <= 10))),
+                median=pct(50), p90=pct(90), worst=int(reached.max()) if reached.size else -1,
+                replans_mean=float(rep.mean()), no_replan=float(np.mean(rep == 0)),
+                seen_done=float(np.mean(np.asarray(runs.observed_done))),
+                status=np.bincount(np.asarray(runs.status), minlength=8).tolist())
+
+
+def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
+    import jax
+    import jax.numpy as jnp
+
+    import tapjax as tj
+    from tapjax.experiments._common import write_csv
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    n = 24 if quick else 1000
+    s = tj.thesis_setup()
+    body, surf, model = s.body, s.surface, s.contact_model
+    t0 = time.perf_counter()
+    table = tj.axisymmetric_table(body, surf)
+    jax.block_until_ready(table.values)
+    t_table = time.perf_counter() - t0
+    world_dev = s.device.replace(**WORLD)
+    noise = tj.PositioningNoise(**NOISE)
+    noise_vision = tj.PositioningNoise(**NOISE, **VISION)
+    psd = (NOISE["mu"] * float(surf.mu), NOISE["torque_scale"] * float(surf.torque_scale), NOISE["e"])
+
+    rng = np.random.default_rng(0)
+    start = np.column_stack([rng.uniform(-0.1, 0.1, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
+    ang = rng.uniform(-np.pi, np.pi, n)
+    goal = start + np.column_stack([TASK[0] * np.cos(ang), TASK[0] * np.sin(ang), np.full(n, TASK[1])])
+    start, goal = jnp.asarray(start), jnp.asarray(goal)
+
+    lines = [f"{NAME} ({THESIS}); {n} runs per row, at most {MAX_TAPS} taps; task 10 mm with 10 deg, tolerance "
+             f"1 mm / 1 deg", f"world: striker placement 0.5 mm, angle 0.5 deg, speed 2.5 %; mu 3 %, torque scale "
+             f"10 %, e 0.02 (sd per tap: Tables 6.8-6.9); 'vision' adds the camera 0.25 mm / 0.25 deg",
+             f"table build {t_table:.1f} s"]
+    kinds = ("multi-tap",) if quick else tj.PLANNER_KINDS  # quick: one compiled closed loop (the tests)
+    if only is not None:
+        kinds = tuple(k for k in kinds if any(k in label or label.startswith("round") and k == "exact-two-tap"
+                                              for label in only))
+    planners, timing = {}, {}
+    for kind in kinds:
+        t0 = time.perf_counter()
+        opts = dict(table=table)
+        if kind == "expected-distance":
+            planners[kind] = tj.planner(kind, device=world_dev, parameter_sd=psd, **opts)
+        else:
+            planners[kind] = tj.planner(kind, **opts)
+        timing[kind] = {"make": time.perf_counter() - t0}
+
+    def sim_for(plan):
+        if isinstance(plan, tj.planning.error_planners.ErrorPlanner):
+            @jax.jit
+            def sim(plan, dev, nz, st, g, k):
+                return jax.vmap(lambda a, b, c: tj.simulate_positioning(plan, body, surf, dev, a, b, c,
+                                                                        contact_model=model, noise=nz,
+                                                                        max_taps=MAX_TAPS, tolerance=TOL))(st, g, k)
+            return lambda *a: sim(plan, *a)
+
+        @jax.jit
+        def sim2(dev, nz, st, g, k):
+            return jax.vmap(lambda a, b, c: tj.simulate_positioning(plan, body, surf, dev, a, b, c,
+                                                                    contact_model=model, noise=nz,
+                                                                    max_taps=MAX_TAPS, tolerance=TOL))(st, g, k)
+        return sim2
+
+    rows, results, csv_rows = [], {}, []
+    keys = jax.random.split(jax.random.PRNGKey(1), n)
+    configs = [(k, k, world_dev, noise) for k in ("multi-tap", "expected-distance", "exact-two-tap",
+                                                  "conservative-two-tap") if k in kinds]
+    configs += [] if quick else [("round 10 mm / 5 deg", "exact-two-tap", world_dev.replace(resolution=(0.010, math.radians(5.0))),
+                 noise),
+                ("round 15 mm / 10 deg", "exact-two-tap", world_dev.replace(resolution=(0.015, math.radians(10.0))),
+                 noise)]
+    configs += [(f"{k} + vision", k, world_dev, noise_vision) for k in ("exact-two-tap", "multi-tap",
+                                                                         "expected-distance") if k in kinds]
+    if only is not None:
+        configs = [c for c in configs if c[0] in only]
+    sims = {}
+    for label, kind, dev, nz in configs:
+        if kind not in sims:
+            sims[kind] = sim_for(planners[kind])
+            t0 = time.perf_counter()
+            jax.block_until_ready(sims[kind](dev, nz, start[:2], goal[:2], keys[:2]))
+            timing[kind]["compile"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        r = jax.block_until_ready(sims[kind](dev, nz, start, goal, keys))
+        dt = time.perf_counter() - t0
+        st = _stats(r, MAX_TAPS)
+        st["seconds"] = dt
+        results[label] = (r, st)
+        base = label.split(" + ")[0]
+        rows.append(f"  {label:28s} {100 * st['success']:6.1f} % {100 * st['within10']:6.1f} %  "
+                    f"{st['median']:4.0f} {st['p90']:4.0f} {st['worst']:5d}   {st['replans_mean']:5.2f} "
+                    f"{100 * st['no_replan']:5.0f} %  {100 * st['seen_done']:5.1f} %  {dt:6.1f} s   | "
+                    f"{THESIS_SAYS.get(base, THESIS_SAYS.get(label, ''))}")
+        csv_rows.append([label, kind, st["n"], st["success"], st["within10"], st["median"], st["p90"], st["worst"],
+                         st["replans_mean"], st["no_replan"], st["seen_done"], dt])
+        np.savez(out / f"runs_{_slug(label)}.npz", **{f: np.asarray(getattr(r, f)) for f in
+                                                    ("poses", "taps", "success", "replans", "status", "planned")})
+        if progress is not None:
+            progress(rows[-1] + f"   (compile {timing[kind].get('compile', 0.0):.1f} s)")
+    lines.append("  planner / world              success <=10 taps  med  p90 worst  replans none   camera "
+                 "done   warm    | thesis")
+    lines += rows
+    lines.append("  (the 'warm' seconds of a planner's first row include compiling its closed loop for this batch "
+                 "size; its later rows reuse that program)")
+    for kind in kinds:
+        tm = timing[kind]
+        lines.append(f"  {kind}: planner made in {tm['make']:.1f} s, closed loop compiled in "
+                     f"{tm.get('compile', float('nan')):.1f} s (2 runs)")
+    if not quick and only is None:
+        ed, mt = results["expected-distance"][1], results["multi-tap"][1]
+        ex, co = results["exact-two-tap"][1], results["conservative-two-tap"][1]
+        lines.append(f"expected-distance vs thesis planners: median taps {ed['median']:.0f} vs {ex['median']:.0f} "
+                     f"(exact) {co['median']:.0f} (conservative) {mt['median']:.0f} (multi-tap); p90 {ed['p90']:.0f} "
+                     f"vs {ex['p90']:.0f} / {co['p90']:.0f} / {mt['p90']:.0f}")
+    files = [write_csv(out / "summary.csv", ["config", "planner", "runs", "success", "success_within_10", "median_taps",
+                                             "p90_taps", "worst_taps", "mean_replans", "no_replan", "camera_done",
+                                             "seconds_warm"], csv_rows) or str(out / "summary.csv")]
+    try:
+        files += _figures(out, results, planners, start, goal, quick)
+    except Exception as err:  # the table stands without the figures
+        lines.append(f"figures failed: {type(err).__name__}: {err}")
+    return {"name": NAME, "thesis": THESIS, "lines": lines, "files": files,
+            "stats": {k: v[1] for k, v in results.items()}}
+
+
+def _slug(label):
+    return label.replace(" + ", "_").replace(" / ", "_").replace(" ", "_")
+
+
+def _frame(start, goal):
+    """World -> the thesis's plot frame: start at the origin, the goal to the right."""
+    d = np.asarray(goal[:2] - start[:2])
+    phi = math.atan2(d[1], d[0])
+    c, s_ = math.cos(-phi), math.sin(-phi)
+
+    def to(p):
+        p = np.atleast_2d(np.asarray(p, float))
+        xy = (p[:, :2] - np.asarray(start[:2])) @ np.array([[c, s_], [-s_, c]])
+        th = np.degrees(p[:, 2] - float(start[2]))
+        return xy * 1e3, th
+    return to
+
+
+def _figures(out, results, planners, start, goal, quick):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    for label, (r, st) in results.items():
+        if " + " in label:
+            continue
+        # a typical run: the median number of taps among the successes
+        taps = np.asarray(r.taps)
+        ok = np.asarray(r.success)
+        pick = int(np.flatnonzero(ok & (taps == int(st["median"])))[0]) if np.any(ok & (taps == int(st["median"]))) \
+            else 0
+        poses = np.asarray(r.poses[pick])
+        m = int(taps[pick])
+        to = _frame(start[pick], goal[pick])
+        xy, th = to(poses[:m + 1])
+        planned = np.asarray(r.planned[pick])[:m]
+        gxy, gth = to(np.asarray(goal[pick])[None])
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 6.4))
+        for k in range(m):
+            a1.plot(xy[k:k + 2, 0], xy[k:k + 2, 1], "k-")
+            a2.plot(xy[k:k + 2, 0], th[k:k + 2], "k-")
+            if np.all(np.isfinite(planned[k])):
+                want = poses[k] + planned[k]
+                wxy, wth = to(want[None])
+                a1.plot([xy[k, 0], wxy[0, 0]], [xy[k, 1], wxy[0, 1]], "k:", lw=0.8)
+                a1.plot(wxy[0, 0], wxy[0, 1], "o", color="0.6", ms=4)
+                a2.plot([xy[k, 0], wxy[0, 0]], [th[k], wth[0]], "k:", lw=0.8)
+                a2.plot(wxy[0, 0], wth[0], "o", color="0.6", ms=4)
+            a1.annotate(str(k + 1), xy[k + 1], textcoords="offset points", xytext=(3, 3), fontsize=8)
+            a2.annotate(str(k + 1), (xy[k + 1, 0], th[k + 1]), textcoords="offset points", xytext=(3, 3), fontsize=8)
+        for a, yv in ((a1, xy[:, 1]), (a2, th)):
+            a.plot(xy[1:, 0], yv[1:], "ko", ms=4)
+            a.plot(xy[0, 0], yv[0], "ko", ms=6)
+            a.annotate("S", (xy[0, 0], yv[0]), textcoords="offset points", xytext=(-10, 4))
+        a1.add_patch(plt.Circle((gxy[0, 0], gxy[0, 1]), 1.0, fill=False, ls="--"))
+        a2.add_patch(plt.Rectangle((gxy[0, 0] - 1.0, gth[0] - 1.0), 2.0, 2.0, fill=False, ls="--"))
+        kind = label if label in planners else "exact-two-tap"
+        if kind == "multi-tap":
+            u, H = planners[kind].cones()
+            u, H = np.asarray(u) * 1e3, np.degrees(np.asarray(H))
+            for k in range(min(H.shape[0], 6) - 1, -1, -1):
+                h = np.where(H[k] > -90, H[k], np.nan)
+                a2.fill_between(gxy[0, 0] + u, gth[0] - h, gth[0] + h, color=str(0.95 - 0.08 * k), lw=0, zorder=0)
+        a1.set(xlabel="x (mm)", ylabel="y (mm)", title=f"{label}: Cartesian view (run {pick}, {m} taps)")
+        a2.set(xlabel="x (mm)", ylabel="th (deg)", title="configuration space (along the start-goal line)")
+        fig.tight_layout()
+        name = out / f"run_{_slug(label)}.png"
+        fig.savefig(name, dpi=90)
+        plt.close(fig)
+        files.append(str(name))
+    # Fig. 7.11: the cone sequence; Fig. 7.6: the conservative error segment
+    if "multi-tap" not in planners:
+        return files
+    u, H = planners["multi-tap"].cones()
+    u, H = np.asarray(u) * 1e3, np.degrees(np.asarray(H))
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    for k in range(H.shape[0] - 1, -1, -1):
+        h = np.where(H[k] > -90, H[k], np.nan)
+        ax.fill_between(u, -h, h, color=str(0.95 - 0.06 * k), lw=0.3, edgecolor="k")
+    ax.set(xlabel="x (mm, goal at 0)", ylabel="th (deg)", title="multi-tap: cones 0..k about the goal (Fig. 7.11)")
+    fig.tight_layout()
+    fig.savefig(out / "cones.png", dpi=90)
+    plt.close(fig)
+    files.append(str(out / "cones.png"))
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    bins = np.arange(0, MAX_TAPS + 2) - 0.5
+    for label, (r, st) in results.items():
+        if " + " in label:
+            continue
+        t = np.asarray(r.taps)[np.asarray(r.success)]
+        ax.hist(t, bins=bins, histtype="step", label=label)
+    ax.set(xlabel="taps to the goal", ylabel="runs", title="taps to 1 mm / 1 deg")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "taps_histogram.png", dpi=90)
+    plt.close(fig)
+    files.append(str(out / "taps_histogram.png"))
+    return files
+
+
+if __name__ == "__main__":
+    import argparse
+
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    p = argparse.ArgumentParser(description=f"tapjax experiment: {NAME}")
+    p.add_argument("--quick", action="store_true", help="24 runs of the multi-tap planner (used by the tests)")
+    p.add_argument("--out", "--plot", dest="out", default=f"results/{NAME}", help="output directory (figures, csv)")
+    a = p.parse_args()
+    for line in run(Path(a.out), a.quick, progress=lambda x: print(x, flush=True))["lines"]:
+        print(line)

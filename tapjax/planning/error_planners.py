@@ -1,0 +1,553 @@
+r"""The planners of thesis sections 7.2.2-7.2.3 with their error models, and an
+uncertainty-aware planner built on the linearised tap (layer 4; used through
+:func:`tapjax.make_planner` / ``tapjax.planner``).
+
+Configuration space (section 7.1.3, re-derived)
+-----------------------------------------------
+The disk is always tapped along the line from its pose to the goal (towards or away
+from it): the state is the distance ``D`` [m] to the goal along that line and the
+rotation ``A`` [rad] still to make (``goal - pose``, wrapped).  A tap is a signed
+translation ``s`` along the line (``s > 0`` towards the goal) and a rotation ``t``; in
+the goal-centred coordinates ``(u, a) = (-D, -A)`` it moves the state to ``(u + s, a +
+t)``.  One tap can make ``|t| <= c |s|`` (the reachable displacement cone, ``c`` from the
+impact cone and the device's incidence limit, less a margin) with ``|s|`` between
+``(v_min / s1(r))^2`` and ``(v_max / s1(r))^2``, ``s1(r)`` the striker speed of a 1 m tap
+of ratio ``r = t / s`` (trajectory scaling, section 2.1.6).  ``s1``, the incidence and,
+for ``"expected-distance"``, the tap Jacobians are tabulated once per planner on a grid
+of ratios (:class:`RatioGrid`); the strike of the chosen tap is then solved exactly
+(:func:`tapjax.nominal_tap` of its ratio, scaled) and checked against the device.
+
+Error models (section 7.1.2, Eqs. 7.1-7.3)
+------------------------------------------
+The thesis's error matrix maps a tap ``(x_f, theta_f)`` to the radii ``(r_x, r_theta)``
+of an error ellipse.  Eq. 7.2 (conservative two-tap): ``r_x = 0``, ``r_theta = e_theta
+|theta_f|`` (``rotation_error``, dimensionless).  Eq. 7.3 (multi-tap): ``r_x = 0``,
+``r_theta = e_x |x_f|`` (``rotation_error`` in rad per metre of translation): the radius
+is constant for a given translation whatever the rotation.  The ellipse is the segment
+``theta_f +- r_theta`` at the planned ``x_f``.
+
+``"conservative-two-tap"`` (7.2.2, Fig. 7.6)
+    If the goal is one-tap reachable that tap is made.  Otherwise the subgoal ``(x1,
+    theta1)`` on the line is chosen so that the whole error segment ``theta1 (1 +- e)``
+    lies in the feasible subgoals -- the reachable cone from the start ``|theta| <= c
+    |x1|`` and the goal's backprojection ``|A - theta| <= c |D - x1|``.  For ``A >= 0`` and
+    ``0 <= theta1``: ``max(0, (A - c L2) / (1 - e)) <= theta1 <= min(c L1, A + c L2) / (1
+    + e)`` with ``L1 = |x1|``, ``L2 = |D - x1|``; both taps must also lie in the device's
+    speed range at every ratio of the segment.  Among the feasible candidates (a fixed
+    grid of ``x1``) the least total translation ``L1 + L2`` wins (then the shortest first
+    tap); ``theta1`` is the middle of its interval.
+
+``"multi-tap"`` (7.2.3, Figs. 7.9-7.12)
+    The cones are the level sets of a backprojection recursion on a grid of ``u`` (the
+    ``r_theta`` dimension of Fig. 7.11 is eliminated in closed form).  Cone 0 is the
+    goal's tolerance box ``|u| <= tol_x, |a| <= tol_theta``; the union of cones ``0..k``
+    is ``|a| <= H_k(u)``.  A state reaches it in one tap ``(s, t)`` with its whole error
+    segment inside when, for the landing ``u' = u + s``, ``|a + t| <= H_k(u') - e_x |s|``
+    for some ``|t| <= c |s|``, i.e. ``|a| <= (c - e_x) |s| + H_k(u')`` with ``H_k(u') >= e_x
+    |s|`` and ``|s|`` in the device's range; hence ``H_{k+1}(u) = max(H_k(u), max_{u'} [(c
+    - e_x) |u' - u| + H_k(u')])``.  Cone 1 is the thesis's symmetric trapezoid ``|a| <=
+    (c - e_x) |u| + tol_theta`` for ``|u| <= tol_theta / e_x``; Cone ``k`` is the part of
+    ``H_k`` outside ``H_{k-1}``.  The next tap lands on a grid point ``u'`` with the
+    rotation closest to the goal's (``a + t`` nearest 0) and whose segment lies in the
+    lowest cone; ties (section 7.2.3's choices): entering the sequence from outside it,
+    the landing closest to the start; moving from one cone to the next, the one closest
+    to the middle of the cone.  States outside every cone (``levels`` cones are built) tap
+    towards the largest cone (the landing deepest inside it; ``taps_left = -1``).
+
+``"expected-distance"`` (beyond the thesis)
+    Each candidate tap (a fixed set: signed translations ``s`` on a grid in the device's
+    range times rotations across the cone, plus the direct tap to the goal) gets the
+    linearised covariance of its landing pose, ``Sigma = J_s C_s J_s^T + J_p C_p
+    J_p^T``: ``J_s`` the Jacobian of the tap with respect to the striker's ``(i, j,
+    beta)`` (jacfwd through :func:`tapjax.offset_tap`, :func:`tapjax.tap_sensitivity`,
+    tabulated per ratio), the speed column ``2 F sigma_v`` (the displacement ``F`` scales
+    with the striker speed squared), ``J_p`` with respect to ``(mu, torque_scale, e)``;
+    ``C_s`` from the device's ``placement_sd``, ``angle_sd``, ``speed_sd`` and its
+    ``resolution`` (a uniform rounding of step ``h`` has variance ``h^2 / 12``), ``C_p``
+    the ``parameter_sd`` given (e.g. from a fit).  By trajectory scaling the striker
+    Jacobian of a tap of length ``L`` at a fixed ratio is affine in ``L`` (``L J_a(r) +
+    J_b(r)``: the geometric part scales with the speed squared, the deceleration part
+    ``-2 k Psi d travel`` does not) and the parameter Jacobian linear in ``L``.  The
+    score of a candidate is the probability of missing the tolerance after it (the direct
+    tap) or after it and the direct tap from its landing (a two-tap plan): ``1 -
+    P_reach P_hit`` with ``P_hit`` the Gaussian probability of the tolerance box (position
+    ``1 - exp(-tol_x^2 / (S_xx + S_yy))``, exact for an isotropic spread; rotation
+    ``erf(tol_theta / sqrt(2 S_tt))``) of the last tap's covariance and ``P_reach`` that
+    of the landing lying inside the reachable cone and the speed range (the linearised
+    margins under the first tap's covariance); plus ``tap_cost`` per tap (default 0.01)
+    and a small pull towards the goal (expected squared normalised distance, 1e-4), so
+    that far states still approach.  ``taps_left`` is 1 or 2.
+
+Frames and units: poses world ``(x, y, theta)`` [m, m, rad]; the returned :class:`Tap`
+as in :mod:`tapjax.planning.planners`.  Failure: no feasible candidate or a strike the
+device cannot make gives ``status = unreachable`` with NaN fields; nothing raises on
+traced input.  The tolerance is an argument of the compiled program: ``plan(pose, goal,
+tolerance)`` with a new tolerance does not recompile, nor does a planner made for other
+physical values of the same shapes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+from jax.scipy.special import erf
+
+from .._core.pytree import pytree_dataclass
+from .._core.status import RESULTS
+from .._core.validation import check_pose
+from ._tap_plan import THESIS_PARAMETER_SD, masked_tap, resolve_table
+from .reachability import max_rotation_ratio, scale_unit_tap, wrap_angle
+from .sensitivity import nominal_tap, tap_sensitivity
+
+__all__ = ["RatioGrid", "ErrorPlanner", "ratio_grid", "tap_covariance", "hit_probability", "multi_tap_cones",
+           "conservative_interval"]
+
+_SLACK = 1e-9
+_NEG = -1.0e3  # "no cone here" (a finite stand-in for -inf that interpolates safely) [rad]
+_MIRROR_OUT = jnp.array([1.0, -1.0, -1.0])  # (x, y, theta) of a mirrored tap (y -> -y, r -> -r)
+_MIRROR_IN = jnp.array([1.0, -1.0, -1.0])   # (i, j, beta) of a mirrored striker
+
+
+@pytree_dataclass
+class RatioGrid:
+    """Unit taps of an axisymmetric body on a grid of ratios (module docstring).
+
+    ratio : (n,) ``|theta / x|`` of 1 m taps from 0 to the impact cone's edge [rad/m].
+    speed : (n,) their striker speeds [m/s] (a tap of length ``L`` needs ``speed sqrt(L)``).
+    incidence : (n,) their angles of incidence [rad].
+    usable : (n,) solved, and within the device's incidence limit.
+    c : the usable cone (the largest usable grid ratio, less the margin) [rad/m].
+    jac_a, jac_b : (n, 3, 3) the striker Jacobian ``d(x, y, theta) / d(i, j, beta)`` of a
+        tap of length ``L`` is ``L jac_a + jac_b`` (tap frame: ``x`` along the tap) [1/m,
+        -, m/rad ...: SI]; jac_p : (n, 3, 3) ``d(x, y, theta) / d(mu, torque_scale, e)``
+        per metre of tap.  NaN unless asked for.
+    """
+
+    ratio: jax.Array
+    speed: jax.Array
+    incidence: jax.Array
+    usable: jax.Array
+    c: jax.Array
+    jac_a: jax.Array
+    jac_b: jax.Array
+    jac_p: jax.Array
+
+
+def ratio_grid(body, surface, device, contact_model, table, *, n: int = 33, cone_margin=1e-3,
+               jacobians: bool = False) -> RatioGrid:
+    """Tabulate the unit taps (and with ``jacobians=True`` the tap Jacobians at 10 mm and
+    30 mm, whose affine fit in the length gives ``jac_a``, ``jac_b``) on ``n`` ratios."""
+    c_cone = max_rotation_ratio(body, surface, contact_model, table=table)
+    ratio = jnp.linspace(0.0, 1.0, n) * c_cone * (1.0 - 1e-6)
+    units = jax.vmap(lambda r: nominal_tap(body, surface, device.striker, contact_model, distance=jnp.ones_like(r),
+                                           rotation=r, deceleration=device.deceleration, table=table,
+                                           forward=False))(ratio)
+    usable = (units.status == RESULTS.converged) & (jnp.abs(units.incidence) <= device.max_incidence)
+    first_bad = jnp.where(jnp.all(usable), n, jnp.argmin(usable))
+    c = ratio[jnp.maximum(first_bad - 1, 0)] * (1.0 - cone_margin)
+    usable = usable & (jnp.arange(n) < first_bad)
+    nan = jnp.full((n, 3, 3), jnp.nan)
+    if not jacobians:
+        return RatioGrid(ratio, units.speed, units.incidence, usable, c, nan, nan, nan)
+    L1, L2 = 0.01, 0.03
+
+    def sens(L, r):
+        s = tap_sensitivity(body, surface, device.striker, contact_model, distance=L, rotation=r * L,
+                            tip_radius=device.tip_radius, deceleration=device.deceleration, table=table,
+                            physical=True)
+        return s.striker[:, :3], s.physical[:, :3]
+
+    # the last grid ratio sits on the cone's edge: its Jacobian is taken just inside;
+    # one vmapped jacfwd over both lengths (one compiled program)
+    r_in = jnp.minimum(ratio, c)
+    js, ps = jax.vmap(sens)(jnp.concatenate([jnp.full(n, L1), jnp.full(n, L2)]), jnp.concatenate([r_in, r_in]))
+    j1, j2, p1 = js[:n], js[n:], ps[:n]
+    jac_a = (j2 - j1) / (L2 - L1)
+    jac_b = j1 - L1 * jac_a
+    return RatioGrid(ratio, units.speed, units.incidence, usable, c, jac_a, jac_b, p1 / L1)
+
+
+def _lerp(grid, r, values):
+    """``values`` (n, ...) interpolated linearly at ``|r|`` on ``grid.ratio``."""
+    xp = grid.ratio
+    n = xp.shape[0]
+    x = jnp.abs(r)
+    k = jnp.clip(jnp.searchsorted(xp, x), 1, n - 1)
+    w = jnp.clip((x - xp[k - 1]) / (xp[k] - xp[k - 1]), 0.0, 1.0)
+    w = w.reshape(w.shape + (1,) * (values.ndim - 1))
+    return values[k - 1] * (1.0 - w) + values[k] * w
+
+
+def translation_range(grid, device, r):
+    """``(lo, hi)`` [m]: the tap lengths the device's speed range gives at the ratio
+    ``r`` (empty, ``(inf, 0)``, outside the usable cone)."""
+    s1 = _lerp(grid, r, grid.speed)
+    inside = jnp.abs(r) <= grid.c * (1.0 + 1e-12)
+    lo = jnp.where(inside, (device.speed_min / s1) ** 2, jnp.inf)
+    hi = jnp.where(inside, (device.speed_max / s1) ** 2, 0.0)
+    return lo, hi
+
+
+def _in_range(grid, device, L, r):
+    lo, hi = translation_range(grid, device, r)
+    return (L >= lo * (1.0 - 1e-9)) & (L <= hi * (1.0 + 1e-9)) & (L > 0)
+
+
+def _range_bounds(grid, device):
+    """The tap lengths every usable ratio allows: ``(max lo, min hi)`` [m]."""
+    lo = jnp.where(grid.usable, (device.speed_min / grid.speed) ** 2, 0.0)
+    hi = jnp.where(grid.usable, (device.speed_max / grid.speed) ** 2, jnp.inf)
+    return jnp.max(lo), jnp.min(hi)
+
+
+def striker_variances(device):
+    """Variances of the striker's ``(i, j, beta)`` [m^2, m^2, rad^2] and relative speed:
+    the device's standard deviations plus uniform rounding to its ``resolution``."""
+    hp, ha = device.resolution[0], device.resolution[1]
+    return (jnp.stack([device.placement_sd**2 + hp**2 / 12.0, device.placement_sd**2 + hp**2 / 12.0,
+                       device.angle_sd**2 + ha**2 / 12.0]), device.speed_sd**2)
+
+
+def tap_covariance(grid, device, parameter_sd, L, r):
+    """Linearised covariance (3, 3) of the rest pose of a tap of length ``L`` [m] and ratio
+    ``r`` [rad/m], tap frame (``x`` along the tap) [m^2, m^2 rad, rad^2] (module
+    docstring; ``grid`` made with ``jacobians=True``; ``parameter_sd`` the standard
+    deviations of ``(mu, torque_scale, e)``)."""
+    sign = jnp.where(r < 0, -1.0, 1.0)
+    mo = jnp.where(sign < 0, _MIRROR_OUT, 1.0)
+    mi = jnp.where(sign < 0, _MIRROR_IN, 1.0)
+    Js = (L * _lerp(grid, r, grid.jac_a) + _lerp(grid, r, grid.jac_b)) * mo[:, None] * mi[None, :]
+    Jp = L * _lerp(grid, r, grid.jac_p) * mo[:, None]
+    var_s, var_v = striker_variances(device)
+    F = jnp.stack([L, jnp.zeros_like(L), r * L])
+    psd = jnp.asarray(parameter_sd)
+    S = (Js * var_s[None, :]) @ Js.T + 4.0 * var_v * jnp.outer(F, F) + (Jp * psd[None, :] ** 2) @ Jp.T
+    return 0.5 * (S + S.T)
+
+
+def hit_probability(S, tolerance):
+    """Gaussian probability (zero mean, covariance ``S`` of ``(x, y, theta)``) of the box
+    ``|(x, y)| <= tol_x``, ``|theta| <= tol_theta``: ``(1 - exp(-tol_x^2 / (S_xx + S_yy)))
+    erf(tol_theta / sqrt(2 S_tt))`` (the position factor exact for an isotropic spread)."""
+    tiny = 1e-30
+    p_pos = 1.0 - jnp.exp(-tolerance[0] ** 2 / jnp.maximum(S[0, 0] + S[1, 1], tiny))
+    p_ang = erf(tolerance[1] / jnp.sqrt(2.0 * jnp.maximum(S[2, 2], tiny)))
+    return p_pos * p_ang
+
+
+def conservative_interval(c, e, D, A, x1):
+    """The first-tap rotations ``theta1`` whose error segment ``theta1 (1 +- e)`` (Eq. 7.2)
+    lies in the feasible subgoals of the goal ``(D, A)`` (module docstring): ``(lo, hi)``
+    [rad] for ``|A|``, the sign of ``A`` to be applied by the caller (empty: ``lo > hi``)."""
+    L1, L2 = jnp.abs(x1), jnp.abs(D - x1)
+    a = jnp.abs(A)
+    lo = jnp.maximum(0.0, (a - c * L2) / (1.0 - e))
+    hi = jnp.minimum(c * L1, a + c * L2) / (1.0 + e)
+    return lo, hi
+
+
+def u_grid(points: int, extent):
+    """The ``u`` grid of the cones: ``points`` (odd) nodes on ``[-extent, extent]`` [m],
+    dense near the goal (``u = extent sign(w) w^2``)."""
+    w = jnp.linspace(-1.0, 1.0, points)
+    return extent * jnp.sign(w) * w * w
+
+
+def multi_tap_cones(grid, device, u, e_x, tolerance, levels: int):
+    """``H`` (levels + 1, len(u)) [rad]: the union of cones ``0..k`` is ``|a| <= H[k](u)``
+    (module docstring; ``_NEG`` where there is none)."""
+    lo, hi = _range_bounds(grid, device)
+    c = grid.c
+    s = jnp.abs(u[None, :] - u[:, None])  # [i, j]: from u_i to u_j
+    reach = (s >= lo) & (s <= hi)
+    H = jnp.where(jnp.abs(u) <= tolerance[0], tolerance[1], _NEG)
+    out = [H]
+    for _ in range(levels):
+        ok = reach & (H[None, :] - e_x * s >= 0.0)
+        back = jnp.max(jnp.where(ok, (c - e_x) * s + H[None, :], _NEG), axis=1)
+        H = jnp.maximum(H, back)
+        out.append(H)
+    return jnp.stack(out)
+
+
+def _level(H, u_grid_, u, a_abs):
+    """Lowest k with ``a_abs <= H[k](u)`` (``H.shape[0]``: none)."""
+    h = jax.vmap(lambda row: jnp.interp(u, u_grid_, row))(H)
+    inside = a_abs <= h * (1.0 + 1e-12) + 1e-15
+    return jnp.where(jnp.any(inside), jnp.argmax(inside), H.shape[0])
+
+
+@pytree_dataclass(static=("kind", "levels", "points", "candidates", "away"))
+class ErrorPlanner:
+    """A planner of :mod:`tapjax.planning.error_planners` (``plan(pose, goal, tolerance=None)
+    -> Tap``; made by :func:`tapjax.make_planner`).  A pytree: its numbers are leaves of
+    one compiled program per kind and shape."""
+
+    kind: str
+    body: object
+    surface: object
+    device: object
+    contact_model: object
+    table: object
+    grid: RatioGrid
+    tolerance: jax.Array
+    rotation_error: jax.Array
+    parameter_sd: jax.Array
+    tap_cost: jax.Array
+    extent: jax.Array
+    levels: int = 12
+    points: int = 161
+    candidates: int = 24
+    away: bool = True
+
+    def __call__(self, pose, goal, tolerance=None):
+        pose, goal = check_pose(pose, "pose"), check_pose(goal, "goal")
+        tol = self.tolerance if tolerance is None else jnp.asarray(tolerance, pose.dtype)
+        if tol.shape != (2,):
+            raise ValueError(f"tolerance must be (position [m], angle [rad]), got shape {tol.shape}")
+        return _plan(self, pose, goal, tol)
+
+    def cones(self, tolerance=None):
+        """``(u, H)``: the multi-tap cone sequence (:func:`multi_tap_cones`) for plotting."""
+        tol = self.tolerance if tolerance is None else jnp.asarray(tolerance)
+        u = u_grid(self.points, self.extent)
+        return u, multi_tap_cones(self.grid, self.device, u, self.rotation_error, tol, self.levels)
+
+
+def _command(P, pose, phi, s, t):
+    """The striker command of the tap ``s`` [m] along the world angle ``phi`` (negative:
+    away) with rotation ``t`` [rad], from ``pose``: exact unit solve and scaling."""
+    L = jnp.abs(s)
+    ok_in = L > 0
+    Ls = jnp.where(ok_in, L, 1.0)
+    direction = phi + jnp.where(s < 0, jnp.pi, 0.0)
+    ratio = jnp.clip(t / Ls, -P.grid.c, P.grid.c)
+    unit = nominal_tap(P.body, P.surface, P.device.striker, P.contact_model, distance=jnp.ones_like(ratio),
+                       rotation=ratio, deceleration=P.device.deceleration, table=P.table, forward=False)
+    twist0, contact, normal, incidence, speed = scale_unit_tap(unit, Ls, direction, pose[2])
+    dev = P.device
+    slack = _SLACK * dev.speed_max
+    ok = (ok_in & (unit.status == RESULTS.converged) & (jnp.abs(incidence) <= dev.max_incidence * (1.0 + 1e-12))
+          & (speed >= dev.speed_min - slack) & (speed <= dev.speed_max + slack))
+    failed = jnp.where((unit.status != RESULTS.converged) & (unit.status != RESULTS.unreachable),
+                       RESULTS.not_converged, RESULTS.unreachable)
+    return twist0, contact, normal, incidence, speed, ok, failed
+
+
+def _direct(P, D, A):
+    """The goal ``(D, A)`` is one tap away (cone and speed range)."""
+    r = A / jnp.where(D > 0, D, 1.0)
+    return (D > 0) & (jnp.abs(r) <= P.grid.c * (1.0 + 1e-12)) & _in_range(P.grid, P.device, D, r)
+
+
+def _conservative(P, D, A, tol):
+    """``(s, t, taps_left, found)`` of the conservative two-tap planner."""
+    e = P.rotation_error
+    c = P.grid.c
+    lo_all, hi_all = _range_bounds(P.grid, P.device)
+    n = 8 * P.candidates
+    w = (jnp.arange(n) + 1.0) / n
+    x_fwd = (D + hi_all) * w
+    x1 = jnp.concatenate([x_fwd, -hi_all * w]) if P.away else x_fwd
+    lo, hi = conservative_interval(c, e, D, A, x1)
+    theta1 = 0.5 * (lo + hi)
+    L1, L2 = jnp.abs(x1), jnp.abs(D - x1)
+    a = jnp.abs(A)
+    safe = lambda L: jnp.where(L > 0, L, 1.0)  # noqa: E731
+    r1 = theta1 / safe(L1)
+    r2a = (a - theta1 * (1.0 - e)) / safe(L2)
+    r2b = (a - theta1 * (1.0 + e)) / safe(L2)
+    feasible = ((lo <= hi) & _in_range(P.grid, P.device, L1, r1) & _in_range(P.grid, P.device, L2, r2a)
+                & _in_range(P.grid, P.device, L2, r2b) & (L2 > 0))
+    total = jnp.where(feasible, L1 + L2, jnp.inf)
+    best = jnp.min(total)
+    pick = jnp.argmin(jnp.where(feasible & (total <= best * (1.0 + 1e-9)), L1, jnp.inf))
+    direct = _direct(P, D, A)
+    sgn = jnp.where(A < 0, -1.0, 1.0)
+    s = jnp.where(direct, D, x1[pick])
+    t = jnp.where(direct, A, sgn * theta1[pick])
+    found = direct | jnp.any(feasible)
+    return s, t, jnp.where(direct, 1, 2), found
+
+
+def _multi(P, D, A, tol):
+    """``(s, t, taps_left, found)`` of the multi-tap planner (cones, entry choices)."""
+    e = P.rotation_error
+    c = P.grid.c
+    u = u_grid(P.points, P.extent)
+    H = multi_tap_cones(P.grid, P.device, u, e, tol, P.levels)
+    K = H.shape[0]
+    lo_all, hi_all = _range_bounds(P.grid, P.device)
+    a0 = -A  # the body's rotation relative to the goal
+    s = u + D  # landing on u_j from u = -D
+    L = jnp.abs(s)
+    t = jnp.clip(-a0, -c * L, c * L)
+    a1 = a0 + t
+    reach = (L >= lo_all) & (L <= hi_all)
+    if not P.away:
+        reach = reach & (s > 0)
+    need = jnp.abs(a1) + e * L
+    inside = need[None, :] <= H * (1.0 + 1e-12) + 1e-15
+    level = jnp.where(jnp.any(inside, 0), jnp.argmax(inside, 0), K)
+    level = jnp.where(reach, level, K + 1)
+    best = jnp.min(level)
+    here = _level(H, u, -D, jnp.abs(a0))
+    # ties: closest to the goal orientation, then (entering) closest to the start or
+    # (from cone to cone) closest to the middle of the cone on the landing's side
+    cand = level == best
+    amin = jnp.min(jnp.where(cand, jnp.abs(a1), jnp.inf))
+    cand = cand & (jnp.abs(a1) <= amin + 1e-9)
+    prev = jnp.where(best > 0, H[jnp.maximum(best - 1, 0)], _NEG)
+    cone = (H[jnp.minimum(best, K - 1)] > prev + 1e-12) & (H[jnp.minimum(best, K - 1)] > _NEG / 2)
+
+    def middle(side):
+        m = cone & (jnp.sign(u) == side)
+        return 0.5 * (jnp.min(jnp.where(m, u, jnp.inf)) + jnp.max(jnp.where(m, u, -jnp.inf)))
+
+    mid = jnp.where(u >= 0, middle(1.0), middle(-1.0))
+    tie = jnp.where(here >= K, L, jnp.abs(u - mid))
+    tie = jnp.where(jnp.isfinite(tie), tie, L)
+    pick_cone = jnp.argmin(jnp.where(cand, tie, jnp.inf))
+    # outside every cone: the landing deepest inside the largest one
+    slack = jnp.interp(u, u, H[-1]) - need
+    pick_out = jnp.argmax(jnp.where(reach, slack, -jnp.inf))
+    in_seq = best < K
+    pick = jnp.where(in_seq, pick_cone, pick_out)
+    taps_left = jnp.where(in_seq, jnp.where(here < K, here, best + 1), -1)
+    direct_now = _direct(P, D, A) & (here <= 1)
+    s_pick = jnp.where(direct_now, D, s[pick])
+    t_pick = jnp.where(direct_now, A, t[pick])
+    return s_pick, t_pick, jnp.where(direct_now, 1, taps_left), jnp.any(reach)
+
+
+def _expected(P, D, A, tol):
+    """``(s, t, taps_left, found)`` of the expected-distance planner."""
+    grid, dev = P.grid, P.device
+    c = grid.c
+    lo_all, hi_all = _range_bounds(grid, dev)
+    n = P.candidates
+    w = jnp.linspace(0.0, 1.0, n)
+    lengths = lo_all * (hi_all / lo_all) ** w  # geometric: dense at the short taps
+    s_all = jnp.concatenate([lengths, -lengths]) if P.away else lengths
+    m = 9
+    f = jnp.linspace(-1.0, 1.0, m)
+    S_, F_ = jnp.meshgrid(s_all, f, indexing="ij")
+    L = jnp.abs(S_)
+    T = F_ * c * L
+    # plus, per length, the rotation that leaves the least to turn
+    t_best = jnp.clip(A, -c * jnp.abs(s_all), c * jnp.abs(s_all))
+    s_c = jnp.concatenate([S_.ravel(), s_all, D[None]])
+    t_c = jnp.concatenate([T.ravel(), t_best, A[None]])
+    is_direct = jnp.arange(s_c.shape[0]) == s_c.shape[0] - 1
+    L = jnp.abs(s_c)
+    r = t_c / jnp.where(L > 0, L, 1.0)
+    ok = _in_range(grid, dev, L, r) & (jnp.abs(r) <= c * (1.0 + 1e-12))
+    psd = P.parameter_sd
+    S1 = jax.vmap(lambda Li, ri: tap_covariance(grid, dev, psd, Li, ri))(L, r)
+    # to the line frame (x towards the goal): a tap away is the tap frame turned by pi
+    flip = jnp.where(s_c < 0, -1.0, 1.0)
+    R = jax.vmap(lambda fl: jnp.diag(jnp.stack([fl, fl, 1.0])))(flip)
+    S1 = R @ S1 @ R
+    # landing (goal-centred): along u, rotation left
+    u1 = -D + s_c
+    A1 = A - t_c
+    L2 = jnp.abs(u1)
+    r2 = A1 / jnp.where(L2 > 0, L2, 1.0)
+    S2 = jax.vmap(lambda Li, ri: tap_covariance(grid, dev, psd, Li, ri))(L2, r2)
+    p_last = jax.vmap(hit_probability, (0, None))(S2, tol)
+    lo2, hi2 = translation_range(grid, dev, r2)
+    sg_u = jnp.where(u1 >= 0, 1.0, -1.0)
+    sg_a = jnp.where(A1 >= 0, 1.0, -1.0)
+    # cone margin c L2 - |A1| and its standard deviation under the first tap's errors
+    g = jnp.stack([c * sg_u, jnp.zeros_like(sg_u), sg_a], -1)  # d(margin)/d(u, y, a_body) (a_body = -A1)
+    var_cone = jnp.einsum("ki,kij,kj->k", g, S1, g)
+    su = jnp.sqrt(jnp.maximum(S1[:, 0, 0], 1e-30))
+    Phi = lambda z: 0.5 * (1.0 + erf(z / math.sqrt(2.0)))  # noqa: E731
+    p_reach = (Phi((c * L2 - jnp.abs(A1)) / jnp.sqrt(jnp.maximum(var_cone, 1e-30))) * Phi((L2 - lo2) / su)
+               * Phi((hi2 - L2) / su))
+    p_reach = jnp.where(jnp.isfinite(p_reach), p_reach, 0.0)
+    p_direct = jax.vmap(hit_probability, (0, None))(S1, tol)
+    p_hit = jnp.where(is_direct, p_direct, p_reach * p_last)
+    pull = ((u1**2 + S1[:, 0, 0] + S1[:, 1, 1]) / tol[0] ** 2 + (A1**2 + S1[:, 2, 2]) / tol[1] ** 2)
+    score = (1.0 - p_hit) + P.tap_cost * jnp.where(is_direct, 0.0, 1.0) + 1e-4 * jnp.where(is_direct, 0.0, pull)
+    score = jnp.where(ok, score, jnp.inf)
+    pick = jnp.argmin(score)
+    return s_c[pick], t_c[pick], jnp.where(is_direct[pick], 1, 2), jnp.any(ok)
+
+
+_RULES = {"conservative-two-tap": _conservative, "multi-tap": _multi, "expected-distance": _expected}
+
+
+@jax.jit
+def _plan(P, pose, goal, tol):
+    disp = goal - pose
+    disp = disp.at[2].set(wrap_angle(disp[2]))
+    valid = jnp.all(jnp.isfinite(pose)) & jnp.all(jnp.isfinite(goal)) & jnp.all(jnp.isfinite(tol)) & jnp.all(tol > 0)
+    disp = jnp.where(valid, disp, 0.0)
+    tol = jnp.where(valid, tol, 1.0)
+    D = jnp.sqrt(jnp.sum(disp[:2] ** 2))
+    A = disp[2]
+    phi = jnp.arctan2(disp[1], disp[0])
+    done = (D <= tol[0]) & (jnp.abs(A) <= tol[1])
+    s, t, taps_left, found = _RULES[P.kind](P, D, A, tol)
+    twist0, contact, normal, incidence, speed, ok, failed = _command(P, pose, phi, s, t)
+    ok = ok & found
+    target = jnp.stack([s * jnp.cos(phi), s * jnp.sin(phi), t])
+    return masked_tap(valid, done, ok, failed, twist0, contact, normal, incidence, speed, taps_left, target)
+
+
+def make_error_planner(kind, body, surface, device, contact_model, *, tolerance, table, away, cone_margin,
+                       candidates, rotation_error=None, levels: int = 12, points: int = 161, parameter_sd=None,
+                       tap_cost=0.01, extent=None):
+    """An :class:`ErrorPlanner` (called by :func:`tapjax.make_planner`, which documents the
+    options; concrete bad options raise ``ValueError`` naming them)."""
+    import numpy as np
+
+    if rotation_error is None:
+        rotation_error = 0.25 if kind == "conservative-two-tap" else math.radians(0.1) / 1e-3
+    e = float(rotation_error)
+    if not np.isfinite(e) or e < 0 or (kind == "conservative-two-tap" and e >= 1):
+        raise ValueError(f"rotation_error must be finite, >= 0{' and < 1' if kind == 'conservative-two-tap' else ''}, "
+                         f"got {rotation_error!r}")
+    levels, points, candidates = int(levels), int(points), int(candidates)
+    if levels < 1:
+        raise ValueError(f"levels must be an integer >= 1, got {levels}")
+    if points < 11 or points % 2 == 0:
+        raise ValueError(f"points must be an odd integer >= 11, got {points}")
+    if candidates < 2:
+        raise ValueError(f"candidates must be an integer >= 2, got {candidates}")
+    psd = np.asarray(THESIS_PARAMETER_SD if parameter_sd is None else parameter_sd, dtype=float)
+    if psd.shape != (3,) or not np.all(np.isfinite(psd)) or np.any(psd < 0):
+        raise ValueError(f"parameter_sd must be 3 finite standard deviations >= 0 of (mu, torque_scale, e), got "
+                         f"{parameter_sd!r}")
+    tc = float(tap_cost)
+    if not np.isfinite(tc) or tc < 0:
+        raise ValueError(f"tap_cost must be finite and >= 0, got {tap_cost!r}")
+    table = resolve_table(table, body, surface, direct_ok=False,
+                          hint=f"the {kind} planner runs on the axisymmetric table (a disk or annulus)")
+    grid = _ratio_grid_jit(body, surface, device, contact_model, table, cone_margin, kind == "expected-distance")
+    if not bool(jnp.any(grid.usable[1:])):
+        raise ValueError("the device cannot make any rotating tap of this body (incidence limit or no strike)")
+    if extent is None:
+        extent = 2.0 * float(_range_bounds(grid, device)[1])
+    dtype = jnp.result_type(float)
+    return ErrorPlanner(kind, body, surface, device, contact_model, table, grid, jnp.asarray(tolerance, dtype),
+                        jnp.asarray(e, dtype), jnp.asarray(psd, dtype), jnp.asarray(tc, dtype),
+                        jnp.asarray(float(extent), dtype), levels, points, candidates, bool(away))
+
+
+@jax.jit
+def _ratio_grid_jac(body, surface, device, contact_model, table, cone_margin):
+    return ratio_grid(body, surface, device, contact_model, table, cone_margin=cone_margin, jacobians=True)
+
+
+@jax.jit
+def _ratio_grid_plain(body, surface, device, contact_model, table, cone_margin):
+    return ratio_grid(body, surface, device, contact_model, table, cone_margin=cone_margin, jacobians=False)
+
+
+def _ratio_grid_jit(body, surface, device, contact_model, table, cone_margin, jacobians):
+    f = _ratio_grid_jac if jacobians else _ratio_grid_plain
+    return f(body, surface, device, contact_model, table, jnp.asarray(cone_margin, jnp.result_type(float)))

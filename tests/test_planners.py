@@ -1,0 +1,246 @@
+"""The planners of thesis sections 7.2.2-7.2.3 and the expected-distance planner
+(tapjax/planning/error_planners.py), and the closed-loop simulator's bookkeeping.
+
+Fast tests check the planners' geometry on a synthetic ratio grid against brute force
+(the conservative interval against sampled first taps, the multi-tap cones against a
+search for a tap whose whole error segment lands in the next cone) and the Gaussian
+tolerance probability against sampling.  Slow tests (one module fixture: the table and
+the three planners) execute planned taps with tapjax.tap, check the conservative error
+segment with one_tap_reachable, the expected-distance covariance against Monte Carlo
+of tapjax.offset_tap, and a batched closed loop."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import tapjax as tj
+from tapjax.planning import error_planners as ep
+
+DEG = math.pi / 180
+
+
+def _grid(c=12.0, n=9):
+    ratio = jnp.linspace(0.0, c, n)
+    nan = jnp.full((n, 3, 3), jnp.nan)
+    return ep.RatioGrid(ratio, jnp.ones(n), jnp.zeros(n), jnp.ones(n, bool), jnp.asarray(c), nan, nan, nan)
+
+
+DEV = tj.Device(tj.Striker.rod(0.1138), math.sqrt(1.7e-3), math.sqrt(35e-3))  # unit speed 1: 1.7-35 mm
+
+
+def test_conservative_interval_is_the_set_of_safe_first_taps():
+    """Every theta1 in [lo, hi] keeps the error segment theta1 (1 +- e) in both cones;
+    a theta1 outside it (sampled) breaks a cone condition for some point of the segment."""
+    rng = np.random.default_rng(0)
+    c, e, m = 12.0, 0.25, 300
+    D, A = rng.uniform(0.002, 0.03, m), rng.uniform(-0.5, 0.5, m)
+    x1 = rng.uniform(-0.03, D + 0.03)
+    lo, hi = (np.asarray(v) for v in jax.jit(ep.conservative_interval)(c, e, D, A, x1))
+    L1, L2 = np.abs(x1)[:, None, None], np.abs(D - x1)[:, None, None]
+    th = np.linspace(0.0, 0.6, 2401)
+    seg = th[None, :, None] * np.array([1 - e, 1.0, 1 + e])  # the segment's ends and middle (convex conditions)
+    ok = np.all((np.abs(seg) <= c * L1 + 1e-12) & (np.abs(np.abs(A)[:, None, None] - seg) <= c * L2 + 1e-12), -1)
+    inside = (th[None] >= lo[:, None] + 1e-9) & (th[None] <= hi[:, None] - 1e-9)
+    outside = (th[None] < lo[:, None] - 1e-6) | (th[None] > hi[:, None] + 1e-6)
+    assert np.all(ok[inside]) and not np.any(ok[outside])
+    assert 20 < np.sum(lo <= hi) < m  # both cases occur
+
+
+@pytest.fixture(scope="module")
+def cones():
+    grid = _grid()
+    u = ep.u_grid(121, 0.07)
+    tol = jnp.array([1e-3, DEG])
+    e_x = math.radians(0.1) / 1e-3
+    H = jax.jit(ep.multi_tap_cones, static_argnums=5)(grid, DEV, u, e_x, tol, 6)
+    return grid, u, tol, e_x, np.asarray(H)
+
+
+def test_cone_one_is_the_trapezoid_and_cones_grow(cones):
+    grid, u, tol, e_x, H = cones
+    u = np.asarray(u)
+    c = float(grid.c)
+    assert np.all(np.diff(H, axis=0) >= -1e-15)  # unions of cones grow
+    # Cone 1 (Fig. 7.9): a tap of |u| in the device's range whose rotation error e_x |u|
+    # fits the tolerance: |a| <= (c - e_x) |u| + tol_theta (aimed at the goal's centre:
+    # the grid's landing nodes within the tolerance can only add)
+    one = (np.abs(u) >= 1.7e-3) & (np.abs(u) <= min(35e-3, float(tol[1]) / e_x))
+    assert np.all(H[1][one] >= (c - e_x) * np.abs(u[one]) + float(tol[1]) - 1e-12)
+    assert np.all(H[1][(np.abs(u) > float(tol[0])) & (np.abs(u) < 1.7e-3 - float(tol[0]))] < 0)
+    assert np.sum(H[-1] > 0) > np.sum(H[1] > 0)
+
+
+def test_every_cone_state_has_a_tap_into_the_next_cone(cones):
+    """Brute force: from random states (off the grid) inside cone k there is a tap (|s| in
+    the device's range, |t| <= c |s|, landing on a node of the grid, as the planner lands)
+    whose whole error segment (+- e_x |s|) lies in the union of cones 0..k-1."""
+    grid, u, tol, e_x, H = cones
+    u = np.asarray(u)
+    c = float(grid.c)
+    rng = np.random.default_rng(1)
+    for k in range(1, H.shape[0]):
+        q = rng.uniform(-0.07, 0.07, 4000)
+        h = np.interp(q, u, H[k])
+        q = q[h > 0][:8]
+        for uq in q:
+            a = 0.98 * np.interp(uq, u, H[k]) * rng.choice([-1.0, 1.0])
+            L = np.abs(u - uq)
+            a1 = a - np.clip(a, -c * L, c * L)
+            need = np.abs(a1) + e_x * L
+            assert np.any((L >= 1.7e-3) & (L <= 35e-3) & (need <= H[k - 1] + 1e-12)), (k, uq, a)
+
+
+def test_hit_probability_against_sampling():
+    rng = np.random.default_rng(2)
+    tol = jnp.array([1e-3, DEG])
+    for S in [np.diag([0.6e-3**2, 0.6e-3**2, (0.7 * DEG) ** 2]), np.diag([0.2e-3**2, 0.2e-3**2, (0.3 * DEG) ** 2])]:
+        z = rng.standard_normal((100_000, 3)) * np.sqrt(np.diag(S))
+        mc = np.mean((np.hypot(z[:, 0], z[:, 1]) <= 1e-3) & (np.abs(z[:, 2]) <= DEG))
+        assert float(jax.jit(ep.hit_probability)(S, tol)) == pytest.approx(mc, abs=0.006)
+
+
+def test_options_and_noise_are_validated_naming_them():
+    body, surf, model = tj.disk(0.048, 0.2455), tj.Surface(0.17, torque_scale=3.64), tj.ContactModel(0.5, 0.86)
+    for kind, opts, name in [("conservative-two-tap", dict(rotation_error=1.0), "rotation_error"),
+                             ("multi-tap", dict(rotation_error=-1.0), "rotation_error"),
+                             ("multi-tap", dict(levels=0), "levels"), ("multi-tap", dict(points=100), "points"),
+                             ("expected-distance", dict(parameter_sd=(1.0, 2.0)), "parameter_sd"),
+                             ("expected-distance", dict(tap_cost=-1.0), "tap_cost"),
+                             ("expected-distance", dict(candidates=1), "candidates"),
+                             ("exact-two-tap", dict(rotation_error=0.1), "rotation_error"),
+                             ("multi-tap", dict(tolerance=(0.0, 1.0)), "tolerance")]:
+        with pytest.raises(ValueError, match=name):
+            tj.make_planner(kind, body, surf, DEV, model, **opts)
+    with pytest.raises(ValueError, match="vision_position"):
+        tj.PositioningNoise(vision_position=-1e-3)
+    with pytest.raises(ValueError, match="vision_angle"):
+        tj.PositioningNoise(vision_angle=np.nan)
+
+
+# ----------------------------------------------------------------------------- slow
+
+SETUP = tj.thesis_setup()
+BODY, SURF, MODEL = SETUP.body, SETUP.surface, SETUP.contact_model
+WORLD_DEV = SETUP.device.replace(placement_sd=0.5e-3, angle_sd=0.5 * DEG, speed_sd=0.025)
+GOAL = jnp.array([0.01, 0.0, 10 * DEG])
+
+
+@pytest.fixture(scope="module")
+def plans():
+    table = tj.axisymmetric_table(BODY, SURF)
+    return table, {k: tj.planner(k, table=table, device=WORLD_DEV if k == "expected-distance" else None)
+                   for k in ("conservative-two-tap", "multi-tap", "expected-distance")}
+
+
+def _execute(t, pose):
+    r = tj.tap(BODY, SURF, SETUP.device.striker, MODEL, pose=pose, contact=t.contact, normal=t.normal, speed=t.speed,
+               incidence=t.incidence, rtol=1e-12)
+    assert int(r.status) == tj.RESULTS.converged
+    return r.final_pose
+
+
+@pytest.mark.slow
+def test_planned_taps_reach_their_targets_and_the_goal(plans):
+    """Noise-free: each planned tap executed with tapjax.tap makes the displacement it was
+    planned to (the subgoal or the goal), the plan's taps_left counts down by one, and the
+    goal is reached in the number of taps the first plan announced."""
+    _, ps = plans
+    rng = np.random.default_rng(5)
+    for kind, plan in ps.items():
+        start = jnp.asarray([rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), rng.uniform(-3, 3)])
+        phi = rng.uniform(-np.pi, np.pi)
+        goal = start + jnp.asarray([0.01 * math.cos(phi), 0.01 * math.sin(phi), 10 * DEG])
+        pose, first = start, None
+        for k in range(8):
+            t = plan(pose, goal)
+            assert int(t.status) == tj.RESULTS.converged, kind
+            if bool(t.done):
+                break
+            first = int(t.taps_left) if first is None else first
+            assert int(t.taps_left) == first - k, kind
+            new = _execute(t, pose)
+            d = np.asarray(new - pose)
+            np.testing.assert_allclose(d, np.asarray(t.target), atol=1e-7, err_msg=kind)
+            pose = new
+        assert bool(t.done) and k == first, (kind, k, first)
+
+
+@pytest.mark.slow
+def test_conservative_error_segment_lies_in_the_feasible_subgoals(plans):
+    """The first tap of a conservative plan: both ends of its error segment theta1 (1 +-
+    e) (Eq. 7.2) are one-tap reachable from the start and reach the goal in one tap
+    (tapjax.one_tap_reachable, an independent computation)."""
+    _, ps = plans
+    plan = ps["conservative-two-tap"]
+    e = float(plan.rotation_error)
+    t = plan(jnp.zeros(3), GOAL)
+    assert int(t.taps_left) == 2
+    sub = np.asarray(t.target)
+    for f in (1 - e, 1 + e):
+        end = sub * np.array([1, 1, f])
+        assert bool(tj.one_tap_reachable(BODY, SURF, SETUP.device, MODEL, end, table=plans[0]).reachable)
+        rest = np.asarray(GOAL) - end
+        assert bool(tj.one_tap_reachable(BODY, SURF, SETUP.device, MODEL, rest, theta0=end[2],
+                                         table=plans[0]).reachable)
+
+
+@pytest.mark.slow
+def test_expected_distance_covariance_against_monte_carlo(plans):
+    """The planner's linearised covariance of a tap (scaling law over tabulated jacfwd
+    Jacobians) against the sample covariance of tapjax.offset_tap under drawn striker
+    errors, and the affine-in-length Jacobian against tap_sensitivity at that length."""
+    table, ps = plans
+    plan = ps["expected-distance"]
+    L, r = 0.015, 0.6 * float(plan.grid.c)
+    sens = tj.tap_sensitivity(BODY, SURF, WORLD_DEV.striker, MODEL, distance=L, rotation=r * L,
+                              tip_radius=WORLD_DEV.tip_radius, deceleration=WORLD_DEV.deceleration, table=table,
+                              physical=False)
+    no_params = jnp.zeros(3)
+    S = np.asarray(ep.tap_covariance(plan.grid, WORLD_DEV, no_params, L, r))
+    var_s, var_v = ep.striker_variances(WORLD_DEV)
+    J = np.asarray(sens.striker)
+    Cs = np.diag(np.r_[np.asarray(var_s), float(var_v) * float(sens.nominal.speed) ** 2])
+    np.testing.assert_allclose(S, J @ Cs @ J.T, rtol=0.03, atol=1e-14)
+    rng = np.random.default_rng(3)
+    z = rng.standard_normal((400, 4)) * np.sqrt(np.diag(Cs))
+    poses = jax.jit(jax.vmap(lambda dv: tj.offset_tap(BODY, SURF, WORLD_DEV.striker, MODEL, sens.nominal, dv,
+                                                      table=table).final_pose))(jnp.asarray(z))
+    C_mc = np.cov(np.asarray(poses).T)
+    sd, sd_mc = np.sqrt(np.diag(S)), np.sqrt(np.diag(C_mc))
+    np.testing.assert_allclose(sd[[0, 2]], sd_mc[[0, 2]], rtol=0.15)
+    # the planner's miss probability of a direct tap against the sampled hit rate
+    err = np.asarray(poses) - np.asarray(sens.nominal.final_pose)
+    tol = jnp.array([0.3e-3, 0.1 * DEG])
+    hit = np.mean((np.hypot(err[:, 0], err[:, 1]) <= 0.3e-3) & (np.abs(err[:, 2]) <= 0.1 * DEG))
+    assert float(ep.hit_probability(jnp.asarray(S), tol)) == pytest.approx(hit, abs=0.1)
+
+
+@pytest.mark.slow
+def test_unreachable_goal_tolerance_traced_and_closed_loop(plans):
+    table, ps = plans
+    plan = ps["multi-tap"]
+    far = plan(jnp.zeros(3), jnp.array([0.3, 0.0, 0.0]))
+    assert int(far.status) != tj.RESULTS.converged or int(far.taps_left) == -1
+    for kind, p in ps.items():
+        t = p(jnp.zeros(3), jnp.array([0.0005, 0.0, 0.5 * DEG]))
+        assert bool(t.done) and int(t.taps_left) == 0
+        t2 = p(jnp.zeros(3), jnp.array([0.0005, 0.0, 0.5 * DEG]), jnp.array([1e-4, 0.1 * DEG]))
+        assert not bool(t2.done)
+        with pytest.raises(ValueError, match="pose"):
+            p(jnp.array([np.nan, 0.0, 0.0]), GOAL)
+    bad = jax.jit(lambda q: plan(q, GOAL))(jnp.array([np.nan, 0.0, 0.0]))  # traced: a status, no exception
+    assert int(bad.status) == tj.RESULTS.invalid_input and not bool(bad.done) and np.isnan(float(bad.speed))
+    n = 8
+    keys = jax.random.split(jax.random.PRNGKey(0), n)
+    noise = tj.PositioningNoise(mu=0.03, torque_scale=0.1, e=0.02)
+    sim = jax.jit(jax.vmap(lambda k: tj.simulate_positioning(plan, BODY, SURF, WORLD_DEV, jnp.zeros(3), GOAL, k,
+                                                             contact_model=MODEL, noise=noise, max_taps=10)))
+    runs = sim(keys)
+    err = np.asarray(GOAL) - np.asarray(runs.final_pose)
+    within = (np.hypot(err[:, 0], err[:, 1]) <= 1e-3) & (np.abs(err[:, 2]) <= DEG)
+    np.testing.assert_array_equal(np.asarray(runs.success), within)  # success is the simulator's pose
+    assert np.all(np.asarray(runs.replans) <= np.maximum(np.asarray(runs.taps) - 1, 0))
+    assert np.mean(within) >= 0.75
