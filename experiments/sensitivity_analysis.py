@@ -3,7 +3,7 @@ Jacobians of the 20 mm / 6 deg and 10 mm / 3 deg taps of the aluminium disk), th
 norms and products with the striker error vector, Fig. 7.18 (norm vs displacement), the
 region of taps with norm < 1, Monte-Carlo of the tap under striker errors against the
 linearisation, parameter covariance propagated to error ellipses against the assumed
-error models (Eqs. 7.1-7.3), and the square and a pentagon (orientation dependence).
+error models (Eqs. 7.1-7.3), and the square and a random convex heptagon (norm vs orientation).
 
 Set-up (thesis Sections 5.2.5, 6.4, 7.1): aluminium disk R = 48 mm, M = 245.5 g on
 formica, mu = 0.17, torque scale 3.64; the second spring-loaded tapper, a rod of
@@ -24,17 +24,24 @@ What differs from the printed matrices, and why (each shown in the output):
    the full tap for rigid-body B: checked here and in the tests).
 2. Identities any model of this chain satisfies (i, j enter through the incidence only,
    plus the speed for i; x_f, theta_f scale with v_s0^2 at a fixed angle) recover from the
-   printed numbers beta0, R + r, the B ratio and k -- and show that the printed theta row
-   is about half what the printed x row and the stated 6 deg / 3 deg imply (the
-   numerically estimated displacement Jacobian of the thesis; its x-row v_s0 ratio
-   between the two taps is 1.47 instead of sqrt 2 = 1.41, a few per cent of noise).
+   printed numbers beta0, R + r, the B ratio and k.  They also locate the disagreement:
+   the printed y row (dy = x_f da, no displacement Jacobian) is the chain's to three
+   digits, while the x and theta rows -- the only part the thesis estimated numerically,
+   D = d(x_f, theta_f)/d(v0, omega0) -- are not: their j and beta columns (through the
+   incidence only, free of the B magnitudes, k and v_s0) are about 7x (x) and 1/12 (theta)
+   the chain's, and the D that the printed rows imply breaks the degree-2 homogeneity of a
+   Coulomb slide (D (v0, omega0) = 2 (x_f, theta_f)).  The printed theta row is not a
+   uniform factor off; "half" holds for its v_s0 entry only ((dtheta/dv_s0)/(dx/dv_s0) is
+   0.50 / 0.48 of theta_f/x_f).
 3. Units in the y row: Eq. 7.20 gives da/di, da/dj in rad/mm but Eq. 7.10 multiplies by
    x_f pi/180 as if degrees: the printed dy/di, dy/dj are 180/pi too small.
-4. Signs: the printed rotations are positive for a positive angle of incidence; in
-   tapjax's right-handed frame a positive incidence on the back of the disk spins it
-   clockwise.  Ours are mirrored (theta -> -theta, y -> -y, beta -> -beta, j -> -j) beside
-   the printed matrices: the thesis's conventions are those of its figures, not stated.
-   The norm does not depend on them.
+4. Signs: the printed dtheta/dv_s0 > 0 says the printed taps turn positively (theta_f
+   scales with v_s0^2), at a positive angle of incidence; in tapjax's right-handed frame a
+   positive rotation needs a negative incidence.  Beside the printed matrices ours are
+   shown with y, beta and j mirrored and theta kept (the convention under which the
+   printed rows fit the chain's structure best: tested in displacement_jacobian_implied);
+   the thesis's conventions are those of its figures, not stated.  The norm does not
+   depend on them.
 """
 
 from __future__ import annotations
@@ -57,7 +64,7 @@ PRINTED = {  # Eqs. 7.23, 7.24 (rows x, y, theta; columns i, j, beta, v_s0), mm,
 PRINTED_NORMS = {(20.0, 6.0): 0.468, (10.0, 3.0): 0.246}
 PRINTED_PRODUCTS = {(20.0, 6.0): [2.85, 1.76, 0.584], (10.0, 3.0): [1.13, 0.879, 0.239]}
 ERROR = np.array([7.5, 7.5, 5.0, 0.0])  # the 15 mm / 10 deg rounding of Sec. 7.3.1
-MIRROR_OUT = np.array([1.0, -1.0, -1.0])
+MIRROR_OUT = np.array([1.0, -1.0, 1.0])
 MIRROR_IN = np.array([1.0, -1.0, -1.0, 1.0])
 R, M, MU, TS, E, MS, TIP = 0.048, 0.2455, 0.17, 3.64, 0.86, 0.1138, 0.0055
 # Fig. 6.14 / Table 6.9: run means of the aluminium disk (measured v0 mm/s, w0 deg/s;
@@ -67,6 +74,73 @@ RUNS = [(244.0, 0.0, 17.4, 0.5), (214.0, 90.9, 15.5, 4.7), (248.0, 83.0, 18.7, 4
 
 def _fmt(m, w=9, p=4):
     return "\n".join("    [" + " ".join(f"{x:{w}.{p}g}" for x in row) + "]" for row in np.asarray(m))
+
+
+def displacement_jacobian_implied(P, chain_result, chain_thesis_form):
+    """What the printed matrix ``P`` (thesis units and signs) implies for the thesis's
+    numerically estimated displacement Jacobian ``D = d(x_f, theta_f)/d(v0, omega0)``.
+
+    Eqs. 7.10-7.12: the x and theta rows are ``D[row] @ C`` with ``C = d(v0, omega0)/d(i, j,
+    beta, v_s0)`` (rank 2) from the impact chain, whose parameters the printed y row and
+    column ratios fix (``chain_result``: :func:`tapjax.central_impact_sensitivity` at
+    those parameters).  Least squares of each printed row on ``C`` gives the ``D`` the
+    thesis used; the residual says how well the printed rows fit that structure under
+    each sign convention (j and beta mirrored or not).  ``chain_thesis_form``: the chain's
+    matrix in thesis units with the y-row slip (tapjax signs), whose y row completes the
+    matrix rebuilt with the implied D (``norm_rebuilt``)."""
+    D = np.asarray(chain_result.displacement_jacobian)
+    C = np.asarray(chain_result.impact_jacobian)[:2]
+    V = np.asarray(chain_result.twist0)[[0, 2]]
+    # 2 (x_f, theta_f) [m, rad]: the chain's exact v_s0 column times the speed (Euler)
+    target = np.asarray(chain_result.striker)[[0, 2], 3] * float(np.asarray(chain_result.speed))
+    out_s = np.array([1e3, 180 / math.pi])
+    in_s = np.array([1e3, 1e3, 180 / math.pi, 1e3])
+
+    def fit(sj, sb, sth):
+        rows = []
+        for r_, o_, sgn in ((0, out_s[0], 1.0), (2, out_s[1], sth)):
+            J = sgn * P[r_] * np.array([1.0, sj, sb, 1.0]) * in_s / o_
+            d_, *_ = np.linalg.lstsq(C.T, J, rcond=None)
+            rows.append((d_, np.linalg.norm(C.T @ d_ - J) / np.linalg.norm(J),
+                         sgn * (C.T @ d_) * o_ / in_s * np.array([1.0, sj, sb, 1.0])))
+        return rows
+
+    best = fit(-1.0, -1.0, 1.0)  # the mirror used for the tables (y, j, beta change sign; theta does not)
+    others = [max(r[1] for r in fit(sj, sb, 1.0)) for sj, sb in ((1, 1), (1, -1), (-1, 1))]
+    Di = np.stack([best[0][0], best[1][0]])
+    Pm = MIRROR_OUT[:, None] * P * MIRROR_IN[None, :]
+    Jc = np.asarray(chain_result.striker_thesis)
+    rebuilt = np.stack([best[0][2], MIRROR_OUT[1] * np.asarray(chain_thesis_form)[1] * MIRROR_IN, best[1][2]])
+    return dict(D=Di, ratio=Di / D, resid=max(best[0][1], best[1][1]), resid_other=min(others),
+                norm_rebuilt=float(np.linalg.norm(rebuilt, 2)),
+                euler=(Di @ V) / target, b_ratio=np.array([Pm[0, 2] / Jc[0, 2], Pm[2, 2] / Jc[2, 2]]))
+
+
+def _plot(out, files, name, draw, **subplots):
+    """``draw(fig, ax)`` on ``plt.subplots(**subplots)``, saved as ``out / name`` and listed
+    in ``files`` (skipped without matplotlib)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:  # pragma: no cover
+        return
+    fig, ax = plt.subplots(**subplots)
+    draw(fig, ax)
+    fig.tight_layout()
+    fig.savefig(out / name, dpi=100)
+    plt.close(fig)
+    files.append(name)
+
+
+def random_convex_polygon(n, radius, seed=0):
+    """Vertices of a random convex ``n``-gon inscribed in a circle of ``radius`` [m]:
+    sorted random angles (no two closer than a tenth of the mean spacing)."""
+    rng = np.random.default_rng(seed)
+    gaps = rng.uniform(0.1, 1.0, n)
+    ang = np.cumsum(gaps / gaps.sum() * 2 * np.pi)
+    return radius * np.stack([np.cos(ang), np.sin(ang)], 1)
 
 
 def run(out: Path, quick: bool = False) -> dict:
@@ -111,8 +185,8 @@ def run(out: Path, quick: bool = False) -> dict:
             f"beta0 = atan(dy/di / dy/dj) = {m['beta0']:.2f} deg; R + r = (180/pi) dx/dbeta / dx/dj = {m['R_r']:.1f} mm "
             f"(theta row {m['R_r_th']:.1f}; R = 48 -> tip radius {m['R_r'] - 48:.1f} mm, Fig. 5.6's 11 mm diameter); "
             f"dphi/dbeta = {dphi:.4f} -> B2/((1+e)B1) = {q:.3f} (rigid-body B: {B2r / ((1 + E) * B1r):.3f}); "
-            f"v_s0 = 2 x_f/(dx/dv_s0) = {vs0_x:.0f} mm/s but 2 theta_f/(dtheta/dv_s0) = {vs0_th:.0f}: the printed theta "
-            f"row is {vs0_th / vs0_x:.2f}x too small for a {a:.0f} deg tap; k from the i column: {m['k_x']:.3f} (x row), "
+            f"v_s0 = 2 x_f/(dx/dv_s0) = {vs0_x:.0f} mm/s but 2 theta_f/(dtheta/dv_s0) = {vs0_th:.0f}: the printed "
+            f"dtheta/dv_s0 is {vs0_x / vs0_th:.2f} of what the x row implies for a {a:.0f} deg tap; k from the i column: {m['k_x']:.3f} (x row), "
             f"{m['k_th']:.3f} (theta row) m/s^2; dy/dj is {m['slip']:.3f} of (the value with da/dj in degrees) x pi/180 "
             f"-- the rad-for-deg slip of Eq. 7.20")
     k_est = float(np.mean([m["k_x"] for m in implied.values()] + [m["k_th"] for m in implied.values()]))
@@ -150,23 +224,42 @@ def run(out: Path, quick: bool = False) -> dict:
         lines.append(f"{d:.0f} mm / {a:.0f} deg tap (Eq. {'7.23' if d == 20 else '7.24'}):")
         lines.append(f"  printed:\n{_fmt(P)}")
         lines.append(f"  thesis chain (central_impact_sensitivity with the implied B ratio, r and k; rad/deg slip in "
-                     f"dy/di, dy/dj; tapjax signs):\n"
-                     f"{_fmt(Jth)}")
+                     f"dy/di, dy/dj; mirrored to the thesis's signs like ours below):\n"
+                     f"{_fmt(MIRROR_OUT[:, None] * Jth * MIRROR_IN[None, :])}")
         lines.append(f"  tapjax (jacfwd through tap: rigid-body B, exact Fig. 7.16 geometry, same k), mirrored to the "
                      f"thesis's signs; nominal striker {1e3 * float(s.nominal.speed):.0f} mm/s at "
                      f"{abs(math.degrees(float(s.nominal.incidence))):.1f} deg ({tj.IMPACT_MODES[int(s.nominal.mode)]}):"
                      f"\n{_fmt(mirrored)}")
         lines.append(f"  same chain with rigid-body B = full tap to {agree:.1e} relative; without the y-row slip the "
                      f"chain's dy/dj is {Jth[1, 1] * 180 / math.pi:.2g} (printed {P[1, 1]:.2g})")
-        pe, pt, po = P @ ERROR, Jth @ ERROR, mirrored @ ERROR
+        dx = displacement_jacobian_implied(P, c_th, Jth)
+        lines.append(f"  where the printed x and theta rows part from the chain: the j and beta columns (through the "
+                     f"incidence only; independent of the B magnitudes, k and v_s0) are {dx['b_ratio'][0]:.2f}x (x) and "
+                     f"{dx['b_ratio'][1]:.3f}x (theta) the chain's, whose y row they match; the printed matrix fits the "
+                     f"chain's column structure (rank 2: d(v0, w0)/d(i, j, beta, v_s0)) to {100 * dx['resid']:.1f}% in the "
+                     f"tapjax-mirrored signs (other conventions for j and beta: >= {100 * dx['resid_other']:.0f}%), with a "
+                     f"displacement Jacobian d(x_f, theta_f)/d(v0, w0) of {np.round(dx['ratio'][0], 2).tolist()} (x row) and "
+                     f"{np.round(dx['ratio'][1], 3).tolist()} (theta row) times the slide's; the chain with that D has the norm "
+                     f"{dx['norm_rebuilt']:.3f} (printed {PRINTED_NORMS[(d, a)]}); that D breaks the degree-2 homogeneity "
+                     f"every Coulomb slide obeys (D (v0, w0) = 2 (x_f, theta_f)): {dx['euler'][0]:.2f} (x) and "
+                     f"{dx['euler'][1]:.2f} (theta) of it at the chain's nominal speed.  The printed theta row is not a "
+                     f"uniform factor off: 'half' holds for its v_s0 entry only ((dtheta/dv_s0)/(dx/dv_s0) = "
+                     f"{P[2, 3] / P[0, 3]:.4f} deg/mm, theta_f/x_f = {a / d:.2f}: {P[2, 3] / P[0, 3] / (a / d):.3f}x)")
+        Jth_m = MIRROR_OUT[:, None] * Jth * MIRROR_IN[None, :]
+        pe, pt, po = P @ ERROR, Jth_m @ ERROR, mirrored @ ERROR
+        worst = [np.abs(m_) @ ERROR for m_ in (P, Jth, Jt)]  # over the whole error box: sign-free
         lines.append(f"  norm: printed {PRINTED_NORMS[(d, a)]} (spectral norm of the printed matrix {nP:.4f}); thesis "
                      f"chain {nT:.4f} ({100 * (nT / PRINTED_NORMS[(d, a)] - 1):+.1f}%); tapjax rigid model {nO:.4f} "
                      f"({100 * (nO / PRINTED_NORMS[(d, a)] - 1):+.1f}%)")
         lines.append(f"  J [7.5 7.5 5 0]: printed {PRINTED_PRODUCTS[(d, a)]} (recomputed {np.round(pe, 3).tolist()}); "
                      f"thesis chain {np.round(pt, 3).tolist()}; tapjax {np.round(po, 3).tolist()} "
-                     f"(|.| < the errors 7.5 mm / 5 deg in each: {bool(np.all(np.abs(po) < [7.5, 7.5, 5.0]))})")
+                     f"(|.| < the errors 7.5 mm / 5 deg in each: {bool(np.all(np.abs(po) < [7.5, 7.5, 5.0]))}); the "
+                     f"worst case over the error box, sum_j |J_ij| e_j (independent of sign conventions): printed "
+                     f"{np.round(worst[0], 3).tolist()}, thesis chain {np.round(worst[1], 3).tolist()}, tapjax "
+                     f"{np.round(worst[2], 3).tolist()} -- below (7.5, 7.5, 5) in each: "
+                     f"{', '.join(str(bool(np.all(w_ < [7.5, 7.5, 5.0]))) for w_ in worst)}")
         for r_, name in enumerate("x y theta".split()):
-            rows.append([f"{d:.0f}mm_{a:.0f}deg", name, *P[r_], *Jth[r_], *mirrored[r_]])
+            rows.append([f"{d:.0f}mm_{a:.0f}deg", name, *P[r_], *Jth_m[r_], *mirrored[r_]])
     write_csv(out / "eq_7_23_7_24.csv", ["tap", "row"] + [f"{w}_{c}" for w in ("printed", "thesis_chain", "tapjax")
                                                            for c in ("i", "j", "beta", "vs0")], rows)
     files.append("eq_7_23_7_24.csv")
@@ -210,24 +303,14 @@ def run(out: Path, quick: bool = False) -> dict:
     for a_idx in (0, nt - 1):
         lim = xs[below[:, a_idx]].max() if below[:, a_idx].any() else float("nan")
         lines.append(f"  theta_f = {ths[a_idx]:.1f} deg: tapjax norm < 1 up to x_f = {lim:.1f} mm")
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    def draw_fig_7_18(fig, ax):
         for a_, Z, title in ((ax[0], ours, "tapjax (rigid-body impact)"), (ax[1], th_norm, "thesis chain (fitted B)")):
             cs = a_.contourf(X, T, Z, levels=20)
             a_.contour(X, T, Z, levels=[1.0], colors="w")
             fig.colorbar(cs, ax=a_)
             a_.set(xlabel="x_f (mm)", ylabel="theta_f (deg)", title=f"||J|| {title}")
-        fig.tight_layout()
-        fig.savefig(out / "fig_7_18.png", dpi=100)
-        plt.close(fig)
-        files.append("fig_7_18.png")
-    except ImportError:  # pragma: no cover
-        pass
+
+    _plot(out, files, "fig_7_18.png", draw_fig_7_18, ncols=2, figsize=(10, 4))
 
     # ---------------------------------------------------------------- Monte-Carlo vs linearisation
     nmc = 200 if quick else 4000
@@ -265,6 +348,49 @@ def run(out: Path, quick: bool = False) -> dict:
     files.append("monte_carlo.csv")
     lines.append("  -> the linearisation holds for errors of a few mm / a degree; at the full 15 mm / 10 deg rounding "
                  "the quadratic terms (the incidence enters through tan and cos) are visible")
+    # where it breaks across the tap space: the full rounding at taps over the Fig. 7.18 range
+    nom_fn = jax.jit(jax.vmap(lambda d, rot: tj.nominal_tap(body, surf, rod, model, distance=d, rotation=rot,
+                                                            tip_radius=TIP, deceleration=k_est, table=table)))
+    mc_any = jax.jit(jax.vmap(jax.vmap(lambda nm, dev: tj.offset_tap(body, surf, rod, model, nm, dev,
+                                                                     table=table).final_pose, in_axes=(None, 0)),
+                              in_axes=(0, None)))
+    taps_mc = [(x_, t_) for x_ in (5.0, 10.0, 20.0, 30.0) for t_ in (0.0, 3.0, 6.0, 9.0)]
+    dmc, tmc = np.array([t[0] for t in taps_mc]) / 1e3, np.radians([t[1] for t in taps_mc])
+    pad = X.size - len(taps_mc)  # the Fig. 7.18 batch shape: no new compilation
+    gmc = grid_fn(jnp.asarray(np.concatenate([dmc, np.full(pad, 0.02)])),
+                  jnp.asarray(np.concatenate([tmc, np.full(pad, 0.1)])))
+    noms = nom_fn(jnp.asarray(dmc), jnp.asarray(tmc))
+    dev_full = rng.uniform(-1, 1, (nmc, 4)) * half
+    dev_all = jnp.asarray(np.concatenate([np.zeros((1, 4)), dev_full]))
+    poses_all = np.asarray(mc_any(noms, dev_all))
+    space_rows = []
+    for n_, (x_, t_) in enumerate(taps_mc):
+        if int(np.asarray(gmc.status)[n_]) != 0 or int(np.asarray(noms.status)[n_]) != 0:
+            space_rows.append([x_, t_, 0, np.nan, np.nan, np.nan, np.nan, np.nan])
+            continue
+        Jn = np.asarray(gmc.striker)[n_]
+        p0n, pn = poses_all[n_, 0], poses_all[n_, 1:]
+        okn = np.all(np.isfinite(pn), 1)
+        errn = pn[okn] - p0n
+        cov_lin = Jn @ np.diag(half ** 2 / 3) @ Jn.T
+        sdr = np.sqrt(np.diag(np.cov(errn.T)) / np.diag(cov_lin))
+        nln = np.max(np.linalg.norm(errn - dev_full[okn] @ Jn.T, axis=1)) / np.max(np.linalg.norm(errn, axis=1))
+        space_rows.append([x_, t_, int(okn.sum()), *sdr, nln, float(np.asarray(gmc.norm)[n_])])
+    write_csv(out / "monte_carlo_tap_space.csv", ["x_f_mm", "theta_f_deg", "n", "sd_ratio_x", "sd_ratio_y",
+                                                   "sd_ratio_theta", "nonlinearity", "norm"], space_rows)
+    files.append("monte_carlo_tap_space.csv")
+    sp = np.array(space_rows, float)
+    good = np.isfinite(sp[:, 6])
+    worst = np.nanmax(np.abs(sp[good, 3:6] - 1), 1)
+    lines.append(f"Monte-Carlo at the full rounding (+-7.5 mm, +-7.5 mm, +-5 deg, {nmc} taps each) over {int(good.sum())}"
+                 f"/{len(taps_mc)} reachable taps (x_f 5-30 mm, theta_f 0-9 deg): worst |sd(MC)/sd(linear) - 1| "
+                 f"{worst.min():.3f}..{worst.max():.3f}, worst-case nonlinearity {np.nanmin(sp[good, 6]):.3f}.."
+                 f"{np.nanmax(sp[good, 6]):.3f}; taps whose sd ratios stay within 10%: "
+                 + ", ".join(f"{a:.0f}/{b:.0f}" for a, b, w in zip(sp[good, 0], sp[good, 1], worst) if w < 0.1)
+                 + "; beyond 10%: " + (", ".join(f"{a:.0f}/{b:.0f} ({w:.2f})" for a, b, w in
+                                                  zip(sp[good, 0], sp[good, 1], worst) if w >= 0.1) or "none")
+                 + " (mm/deg): the linearisation breaks at the taps next to the unreachable ones (the edge of the "
+                 "friction cone of mu_r, where a striker error can change the impact mode)")
 
     # ---------------------------------------------------------------- parameter covariance -> error ellipses
     slide_fn = jax.jit(lambda p, tw: tj.slide(body, tj.Surface(p[0], torque_scale=p[1]), tw).displacement)
@@ -320,33 +446,76 @@ def run(out: Path, quick: bool = False) -> dict:
     lines.append(f"  striker rounding (uniform +-7.5 mm, +-5 deg) instead: 1-sigma ellipse major axis "
                  f"{np.min(ell_rows, 0)[4]:.2f}..{np.max(ell_rows, 0)[4]:.2f} mm, sd theta "
                  f"{np.min(ell_rows, 0)[5]:.2f}..{np.max(ell_rows, 0)[5]:.2f} deg over the same taps")
+    sxs = np.sqrt(np.asarray(unc_s.covariance)[okE, 0, 0]) * 1e3
+    sths = np.degrees(np.asarray(unc_s.sigma_theta))[okE]
+    Ys = np.stack([sxs, sths], 1)
+    e_str, *_ = np.linalg.lstsq(A, Ys, rcond=None)
+    r2s = 1 - np.sum((Ys - A @ e_str) ** 2, 0) / np.sum((Ys - Ys.mean(0)) ** 2, 0)
+    lines.append(f"  the same linear model for the striker rounding: E = [[{e_str[0, 0]:.4f}, {e_str[1, 0]:.4f}], "
+                 f"[{e_str[0, 1]:.4f}, {e_str[1, 1]:.4f}]], R^2 {r2s[0]:.3f} / {r2s[1]:.3f} -- striker errors give the "
+                 f"full-rank error matrix of Eq. 7.1 (a translation alone produces rotational error: e_theta-x "
+                 f"{e_str[0, 1]:.4f} deg/mm, the term Eq. 7.3 keeps), parameter errors the diagonal of Eq. 7.2")
 
     # ---------------------------------------------------------------- beyond disks
-    if not quick:
-        square = tj.rectangle(0.0762, 0.0762, 0.2051)
-        pent = tj.polygon(0.045 * np.stack([np.cos(2 * np.pi * np.arange(5) / 5), np.sin(2 * np.pi * np.arange(5) / 5)],
-                                           1), 0.2)
-        ssurf = tj.Surface(0.21, torque_scale=2.17)
-        ball = tj.Striker.sphere(0.0293, 0.0127)
-        smodel = tj.ContactModel(0.2, 0.76)
-        shape_rows = []
-        for label, shape, thetas in (("square", square, (-0.15, 0.0, 0.15)), ("pentagon", pent, (math.pi - 0.1,
-                                                                                                  math.pi, math.pi + 0.1))):
-            fn = jax.jit(lambda th, shape=shape: tj.tap_sensitivity(shape, ssurf, ball, smodel, distance=0.02,
-                                                                    rotation=math.radians(6.0), theta0=th,
-                                                                    tip_radius=0.0127, physical=False))
-            norms = []
-            for th in thetas:
-                s = fn(th)
-                norms.append(float(s.norm))
-                shape_rows.append([label, th, float(s.norm), int(s.status), *np.asarray(s.striker_thesis).ravel()])
-            lines.append(f"{label} (wrecking ball, mu 0.21, torque scale 2.17), 20 mm / 6 deg tap at body orientations "
-                         f"{', '.join(f'{math.degrees(t):.0f}' for t in thetas)} deg: norm "
-                         f"{', '.join(f'{n:.3f}' for n in norms)} (orientation-dependent; a flat face makes "
-                         "dtheta/dj large: the offset moves the contact along the face at a fixed normal)")
-        write_csv(out / "shapes.csv", ["shape", "theta0", "norm", "status"] + [f"J{r}{c}" for r in range(3)
-                                                                             for c in range(4)], shape_rows)
-        files.append("shapes.csv")
+    # A polygon's Jacobian depends on its orientation relative to the tap direction (a
+    # disk's does not: checked below); by the rotational invariance of the mechanics,
+    # sweeping the body's orientation theta0 at a fixed tap direction is the same as
+    # sweeping the direction at a fixed orientation (checked at one tap).
+    square = tj.rectangle(0.0762, 0.0762, 0.2051)  # the thesis's plexiglas square (Sec. 6.3)
+    poly = tj.polygon(random_convex_polygon(7, 0.045, seed=12), 0.2)
+    ssurf = tj.Surface(0.21, torque_scale=2.17)
+    ball = tj.Striker.sphere(0.0293, 0.0127)
+    smodel = tj.ContactModel(0.2, 0.76)
+    n_or = 36
+    shape_rows, shapes_plot = [], []
+    for label, shape, span in (("square", square, math.pi / 2), ("polygon", poly, 2 * math.pi)):
+        fn = jax.jit(jax.vmap(lambda th, dr, shape=shape: tj.tap_sensitivity(
+            shape, ssurf, ball, smodel, distance=0.02, rotation=math.radians(6.0), theta0=th, direction=dr,
+            tip_radius=0.0127, physical=False)))
+        thetas = np.linspace(0.0, span, n_or, endpoint=False)
+        # the sweep, then the same relative orientations with the direction turned by 1 rad
+        # (and for the square the sweep turned by a quarter turn: its symmetry)
+        th_all = np.concatenate([thetas, thetas + 1.0, thetas + math.pi / 2])
+        dr_all = np.concatenate([np.zeros(n_or), np.ones(n_or), np.zeros(n_or)])
+        t0 = time.perf_counter()
+        s = fn(jnp.asarray(th_all), jnp.asarray(dr_all))
+        jax.block_until_ready(s.norm)
+        t_shape = time.perf_counter() - t0
+        nrm = np.where(np.asarray(s.status) == 0, np.asarray(s.norm), np.nan)
+        base, turned, quarter = nrm[:n_or], nrm[n_or:2 * n_or], nrm[2 * n_or:]
+        ok = np.isfinite(base)
+        both = ok & np.isfinite(turned)
+        inv = float(np.max(np.abs(base[both] - turned[both]) / base[both])) if both.any() else float("nan")
+        for n_ in range(n_or):
+            shape_rows.append([label, float(thetas[n_]), float(base[n_]), int(np.asarray(s.status)[n_]),
+                               *np.asarray(s.striker_thesis)[n_].ravel()])
+        argmin, argmax = np.nanargmin(base), np.nanargmax(base)
+        msg = (f"{label} (wrecking ball, mu 0.21, torque scale 2.17), 20 mm / 6 deg tap, {n_or} body orientations over "
+               f"{math.degrees(span):.0f} deg ({t_shape:.1f} s incl. compilation): {int(ok.sum())}/{n_or} reachable, "
+               f"norm {np.nanmin(base):.3f} (theta0 = {math.degrees(thetas[argmin]):.0f} deg) .. {np.nanmax(base):.3f} "
+               f"(theta0 = {math.degrees(thetas[argmax]):.0f} deg), {100 * np.mean(base[ok] < 1):.0f}% below 1; direction "
+               f"turned by 1 rad with the body: norms equal to {inv:.1e} relative")
+        if label == "square":
+            bq = ok & np.isfinite(quarter)
+            sym = float(np.max(np.abs(base[bq] - quarter[bq]) / base[bq]))
+            msg += f"; a quarter turn of the square (its symmetry): {sym:.1e}"
+        lines.append(msg)
+        shapes_plot.append((label, thetas, base))
+    write_csv(out / "shapes.csv", ["shape", "theta0", "norm", "status"] + [f"J{r}{c}" for r in range(3)
+                                                                         for c in range(4)], shape_rows)
+    files.append("shapes.csv")
+    lines.append("  -> orientation-dependent: on a flat face the striker offset j slides the contact along the face at "
+                 "a fixed normal (the disk's normal turns, Eq. 7.4), and which face and how far from its centre the "
+                 "nominal contact lies changes with the body's orientation relative to the tap")
+    def draw_shapes(fig, ax):
+        for label, th_, nr_ in shapes_plot:
+            ax.plot(np.degrees(th_), nr_, "o-", ms=3, label=label)
+        ax.axhline(1.0, color="k", lw=0.5)
+        ax.set(xlabel="body orientation theta0 (deg), tap direction 0", ylabel="||J|| (thesis units)",
+               title="20 mm / 6 deg tap: norm vs orientation")
+        ax.legend()
+
+    _plot(out, files, "shapes_norm_vs_orientation.png", draw_shapes, figsize=(5, 3.5))
     return {"name": NAME, "thesis": THESIS, "lines": lines, "files": files}
 
 

@@ -1,9 +1,10 @@
 """The sensitivity of a tap (thesis section 7.3.2): jacfwd through the whole tap against
 float64 central differences, against the thesis's re-derived chain (Eqs. 7.10-7.22) and
 against the closed-form geometry of Fig. 7.16; the linearisation against the tap under
-small striker errors; covariance propagation; statuses and input errors.  Each Jacobian
-program through the whole tap takes about a minute to compile on two cores, so those
-tests run under the ``slow`` marker (which ``.ci/run`` runs as its second step)."""
+small striker errors; covariance propagation; statuses and input errors; the square and
+a random convex quadrilateral (central differences and the symmetries of the mechanics).
+Each Jacobian program through the whole tap takes about a minute to compile on two cores,
+so those tests run under the ``slow`` marker (which ``.ci/run`` runs as its second step)."""
 
 import math
 
@@ -231,22 +232,74 @@ def test_vmap_mirror_symmetry_and_no_recompile(sens_many):
                                atol=1e-9 * np.max(np.abs(np.asarray(one.striker))))
 
 
+# ---------------------------------------------------------------- beyond disks
+SQUARE = tj.rectangle(0.0762, 0.0762, 0.2051)
+# a random convex quadrilateral: the same vertex count as the square, so one compiled
+# program serves both (the body is a traced argument)
+_ang = np.cumsum(np.random.default_rng(7).uniform(0.3, 1.0, 4))
+QUAD = tj.polygon(0.05 * np.stack([np.cos(2 * np.pi * _ang / _ang[-1]), np.sin(2 * np.pi * _ang / _ang[-1])], 1), 0.2)
+SSURF = tj.Surface(0.21, torque_scale=2.17)
+BALL = tj.Striker.sphere(0.0293, 0.0127)
+SMODEL = tj.ContactModel(0.2, 0.76)
+
+
+@pytest.fixture(scope="module")
+def polygon_sens():
+    """Whole-tap Jacobians of a 20 mm / 6 deg tap of a polygon at body orientations and
+    tap directions (direct integration, tight tolerance); one compilation."""
+    return jax.jit(jax.vmap(lambda body, th, dr: tj.tap_sensitivity(
+        body, SSURF, BALL, SMODEL, distance=0.02, rotation=math.radians(6.0), theta0=th, direction=dr,
+        tip_radius=0.0127, physical=False, rtol=1e-12), in_axes=(None, 0, 0)))
+
+
 @pytest.mark.slow
-def test_square_jacobian_matches_central_differences():
-    sq = tj.rectangle(0.0762, 0.0762, 0.2051)
-    surf = tj.Surface(0.21, torque_scale=2.17)
-    ball = tj.Striker.sphere(0.0293, 0.0127)
-    model = tj.ContactModel(0.2, 0.76)
-    nom = tj.nominal_tap(sq, surf, ball, model, distance=0.02, rotation=math.radians(6.0), theta0=0.1,
-                         tip_radius=0.0127)
-    assert bool(nom.converged)
-    f = jax.jit(lambda dev: tj.offset_tap(sq, surf, ball, model, nom, dev, rtol=1e-12).final_pose)
-    J = np.asarray(jax.jacfwd(f)(jnp.zeros(4)))
+def test_polygon_sensitivity_against_central_differences_and_the_symmetries_of_the_mechanics(polygon_sens):
+    """For the square and a random convex quadrilateral (one compiled batch, then one
+    compiled forward tap): jacfwd through the whole tap against float64 central
+    differences of offset_tap; turning body and tap direction together leaves the
+    tap-frame Jacobian unchanged (rotational invariance: an orientation sweep is a
+    direction sweep); a quarter turn of the square leaves the world-frame Jacobian
+    unchanged (its symmetry); the norm changes with the orientation (a disk's cannot)."""
+    forward = jax.jit(jax.vmap(lambda body, nom, dev: tj.offset_tap(body, SSURF, BALL, SMODEL, nom, dev,
+                                                                     rtol=1e-12).final_pose, in_axes=(None, None, 0)))
     steps = np.array([2e-5, 2e-5, 2e-5, 2e-4])
-    fd = np.stack([(np.asarray(f(jnp.asarray(np.eye(4)[c] * steps[c]))) -
-                    np.asarray(f(jnp.asarray(-np.eye(4)[c] * steps[c])))) / (2 * steps[c]) for c in range(4)], 1)
-    scale = np.max(np.abs(J), axis=1, keepdims=True)
-    assert np.max(np.abs(J - fd) / scale) <= 1e-6
-    # a flat face: the offset moves the contact along the face, the normal stays
-    o = tj.offset_tap(sq, surf, ball, model, nom, jnp.array([1e-3, 2e-3, 0.0, 0.0]))
-    np.testing.assert_allclose(np.asarray(o.normal), np.asarray(nom.normal), atol=1e-14)
+    # a polygon is tappable only where a face's normal lies near the impulse (within the
+    # friction cone): orientations that put a face's outward normal near -x (the tap is
+    # along +x); lanes (orientation, direction): the square's quarter turn, and pairs
+    # turned together by 1 rad
+    v = np.asarray(QUAD.vertices)
+    edge = np.roll(v, -1, axis=0) - v
+    face = np.arctan2(-edge[:, 0], edge[:, 1])  # outward normals of a counter-clockwise polygon
+    longest = np.argsort(-np.hypot(edge[:, 0], edge[:, 1]))[:3]
+    c = math.pi - face[longest] + 0.05
+    lanes = ((SQUARE, [0.1, 1.1, 0.1 + math.pi / 2, 0.05, -0.1, 0.15], [0.0, 1.0, 0.0, 0.0, 0.0, 0.0], 0, [(0, 1)]),
+             (QUAD, [c[0], c[0] + 1, c[1], c[1] + 1, c[2], c[2] + 1], [0.0, 1.0, 0.0, 1.0, 0.0, 1.0], None,
+              [(0, 1), (2, 3), (4, 5)]))
+    for body, th, dr, first, pairs in lanes:
+        many = polygon_sens(body, jnp.asarray(th), jnp.asarray(dr))
+        ok = np.asarray(many.status) == 0
+        reachable = [p_ for p_ in pairs if ok[p_[0]] and ok[p_[1]]]
+        assert reachable, f"no reachable lane pair: statuses {np.asarray(many.status)}"
+        n0 = reachable[0][0] if first is None else first
+        s = _one(many, n0)
+        assert bool(s.converged)
+        J = np.asarray(s.striker)
+        fd = _central(lambda pts: forward(body, s.nominal, pts), steps)
+        scale = np.max(np.abs(J), axis=1, keepdims=True)
+        assert np.max(np.abs(J - fd) / scale) <= 1e-6
+        Jt = np.asarray(many.striker_thesis)
+        for a_, b_ in reachable:
+            np.testing.assert_allclose(Jt[b_], Jt[a_], atol=1e-6 * np.abs(Jt[a_]).max())
+        norms = np.asarray(many.norm)
+        if body is SQUARE:
+            assert ok[2]
+            Jw = np.asarray(many.striker)
+            np.testing.assert_allclose(Jw[2], Jw[0], atol=1e-6 * np.abs(Jw[0]).max())
+            # a flat face: the offset moves the contact along the face, the normal stays
+            o = tj.offset_tap(SQUARE, SSURF, BALL, SMODEL, s.nominal, jnp.array([1e-3, 2e-3, 0.0, 0.0]))
+            np.testing.assert_allclose(np.asarray(o.normal), np.asarray(s.nominal.normal), atol=1e-14)
+            others = ok[3:] & (np.abs(norms[3:] - norms[0]) > 1e-3 * norms[0])
+        else:
+            others = [abs(norms[p_[0]] - norms[n0]) > 1e-3 * norms[n0] for p_ in reachable[1:]]
+        # the norm depends on the orientation (a disk's cannot)
+        assert np.any(others) or (body is QUAD and len(reachable) == 1)
