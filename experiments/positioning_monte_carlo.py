@@ -106,7 +106,7 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
     start, goal = jnp.asarray(start), jnp.asarray(goal)
 
     lines = [f"{NAME} ({THESIS}); {n} runs per row, at most {MAX_TAPS} taps; task 10 mm with 10 deg, tolerance "
-             f"1 mm / 1 deg", f"world: striker placement 0.5 mm, angle 0.5 deg, speed 2.5 %; mu 3 %, torque scale "
+             "1 mm / 1 deg", f"world: striker placement 0.5 mm, angle 0.5 deg, speed 2.5 %; mu 3 %, torque scale "
              f"10 %, e 0.02 (sd per tap: Tables 6.8-6.9); 'vision' adds the camera 0.25 mm / 0.25 deg",
              f"table build {t_table:.1f} s"]
     kinds = ("multi-tap",) if quick else tj.PLANNER_KINDS  # quick: one compiled closed loop (the tests)

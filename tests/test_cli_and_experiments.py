@@ -113,3 +113,32 @@ def test_slide_and_strike_an_ellipse_from_the_command_line(capsys):
     rc = cli.main(["strike", "--shape", "ellipse", "--mass", "0.0364", "--speed", "0.6", "--json"])
     out = json.loads(capsys.readouterr().out)
     assert rc == 0 and out["contact_m"] == pytest.approx([-0.035, 0.0], abs=1e-15)
+
+
+@pytest.mark.slow
+def test_reachability_and_positioning_experiments_quick(reproduce_quick):
+    """The Ch. 4 and Ch. 7 experiments' quick runs (inside ``tapjax reproduce --quick``):
+    backprojected starts tapped with tapjax.tap land on the goal, every two-tap goal has a
+    region, staircase plans stay in the cone; the closed-loop positioning rows judge
+    success on the simulated pose and count taps consistently."""
+    import csv
+
+    rc, out = reproduce_quick
+    assert rc == 0
+    d = out / "reachability-ch4"
+    rows = list(csv.DictReader(open(d / "backprojection_round_trip.csv")))
+    assert rows and all(r["in_backprojection"] == "True" and r["one_tap_reachable"] == "True" for r in rows)
+    assert max(float(r["landing_error_m"]) for r in rows) < 1e-7
+    rows = list(csv.DictReader(open(d / "two_tap_goals.csv")))
+    assert all(r["region_nonempty_free"] == "True" for r in rows)
+    # an independent search's subgoal always lies in a nonempty region
+    assert all(r["region_nonempty_device"] == "True" for r in rows if r["two_tap_subgoal_found"] == "True")
+    rows = list(csv.DictReader(open(d / "staircase_plans.csv")))
+    assert rows and all(r["taps_along_eta_in_K"] == "True" for r in rows)
+    assert max(float(r["landing_error_m"]) for r in rows) < 1e-7
+    assert (d / "fig_4_1_4_2_4_8.png").exists()
+    rows = list(csv.DictReader(open(out / "positioning-monte-carlo" / "summary.csv")))
+    assert rows
+    for r in rows:
+        assert 0.0 <= float(r["success_within_10"]) <= float(r["success"]) <= 1.0
+        assert 1 <= float(r["median_taps"]) <= float(r["worst_taps"])

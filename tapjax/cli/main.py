@@ -9,7 +9,8 @@ strike`` resolves one strike, ``tapjax fit-impacts`` fits the impact model to lo
 impacts and ``tapjax fit-slides LOG`` fits mu, the torque scale (and e, mu_r, the rim
 fraction) to a logged set of tap trials, with ``--plot DIR`` for measured-vs-fitted
 velocity profiles and residual figures (both: exit status 3 when the fit did not
-converge, 2 for bad input).  The CLI turns on float64.
+converge, 2 for bad input); ``tapjax plan --goal X Y THETA`` gives the next tap of a
+planner (exit status 3 when there is none, with the reason).  The CLI turns on float64.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import time
 from pathlib import Path
 
 from .fit_slides import add_parser as add_fit_slides_parser
+from .plan import add_parser as add_plan_parser
 from .reproduce import load_experiments
 
 SHAPES = ("disk", "ring", "annulus", "ellipse", "rectangle", "square", "barbell")
@@ -282,6 +284,7 @@ def build_parser():
     fp.add_argument("--json", action="store_true", help="print JSON")
     fp.set_defaults(func=cmd_fit_impacts)
     add_fit_slides_parser(sub)
+    add_plan_parser(sub)
     return p
 
 

@@ -7,7 +7,12 @@ limits of Ch. 5).  Planners compose the public physics (:func:`tapjax.tap`,
 Reachability and planning (axisymmetric bodies, thesis Ch. 4 and section 7.2):
 :func:`one_tap_reachable` (inside the impact cone and the device's speed range, and why
 not), :func:`max_rotation_ratio` (the reachable displacement cone), :func:`two_tap_subgoal`
-(the closest feasible subgoal, Fig. 7.3) and :func:`make_planner` (``tapjax.planner``: a
+(the closest feasible subgoal, Fig. 7.3), :func:`reachable_cone` / :func:`two_tap_region` /
+:func:`local_two_tap_set` (the cone with the device's translation range per ratio, its
+backprojection, the two-tap set of Fig. 4.1 and the local set of Fig. 4.2), the spiral
+staircase of one-direction taps (:func:`directional_cone`, :func:`staircase_distance`,
+:func:`staircase_two_tap`; section 4.2.1), :func:`one_tap_reachable_general` (any convex
+body: solve, impact cone, strike; section 4.2) and :func:`make_planner` (``tapjax.planner``: a
 jitted ``plan(pose, goal) -> Tap``; kind ``"exact-two-tap"``; :func:`planner` fills in
 the thesis's set-up, :func:`tapjax.thesis_setup`).  :func:`simulate_positioning` runs a planner in closed
 loop in a perturbed world (the positioning experiments of section 7.2, simulated).
@@ -19,6 +24,16 @@ physical parameters, by ``jacfwd`` through the whole tap), :func:`nominal_tap` a
 striker), :func:`pose_uncertainty` (covariance propagation and error ellipses) and
 :func:`central_impact_sensitivity` (the thesis's hand-assembled chain, Eqs. 7.10-7.22)."""
 
+from .backprojection import (
+    ReachableCone as ReachableCone,
+    local_two_tap_set as local_two_tap_set,
+    reachable_cone as reachable_cone,
+    two_tap_region as two_tap_region,
+)
+from .general_reachability import (
+    GeneralReachability as GeneralReachability,
+    one_tap_reachable_general as one_tap_reachable_general,
+)
 from .planners import (
     PLANNED_KINDS as PLANNED_KINDS,
     PLANNER_KINDS as PLANNER_KINDS,
@@ -34,6 +49,15 @@ from .reachability import (
     max_rotation_ratio as max_rotation_ratio,
     one_tap_reachable as one_tap_reachable,
     two_tap_subgoal as two_tap_subgoal,
+)
+from .staircase import (
+    DirectionalCone as DirectionalCone,
+    StaircasePlan as StaircasePlan,
+    directional_cone as directional_cone,
+    spanning_distance as spanning_distance,
+    staircase_distance as staircase_distance,
+    staircase_points as staircase_points,
+    staircase_two_tap as staircase_two_tap,
 )
 from .sensitivity import (
     PHYSICAL_PARAMETERS as PHYSICAL_PARAMETERS,
@@ -55,4 +79,7 @@ __all__ = ["tap_sensitivity", "TapSensitivity", "nominal_tap", "NominalTap", "of
            "pose_uncertainty", "PoseUncertainty", "central_impact_sensitivity", "ChainSensitivity", "thesis_units",
            "STRIKER_PARAMETERS", "PHYSICAL_PARAMETERS", "Tap", "make_planner", "planner", "PLANNER_KINDS", "PLANNED_KINDS",
            "REACH_REASONS", "Reachability", "Subgoal", "max_rotation_ratio", "one_tap_reachable", "two_tap_subgoal",
-           "PositioningNoise", "PositioningRun", "simulate_positioning"]
+           "PositioningNoise", "PositioningRun", "simulate_positioning", "ReachableCone", "reachable_cone",
+           "two_tap_region", "local_two_tap_set", "GeneralReachability", "one_tap_reachable_general",
+           "DirectionalCone", "StaircasePlan", "directional_cone", "spanning_distance", "staircase_distance",
+           "staircase_points", "staircase_two_tap"]
