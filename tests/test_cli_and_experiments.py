@@ -72,7 +72,8 @@ def test_reproduce_quick_writes_index_and_matches_thesis(reproduce_quick):
     # side s, int |r| dA / A = (s / 6) (sqrt(2) + asinh(1)), so R = (3/2) of that
     import re
 
-    r_mm = float(re.search(r"R = ([0-9.]+) mm", index).group(1))
+    section = index[index.index("## square-equivalent-disk"):]  # other experiments quote R too
+    r_mm = float(re.search(r"R = ([0-9.]+) mm", section).group(1))
     assert r_mm == pytest.approx(1.5 * 76.2 / 6 * (math.sqrt(2) + math.asinh(1.0)), abs=0.006)
     import csv
 
