@@ -142,4 +142,6 @@ def test_reachability_and_positioning_experiments_quick(reproduce_quick):
     assert rows
     for r in rows:
         assert 0.0 <= float(r["success_within_10"]) <= float(r["success"]) <= 1.0
-        assert 1 <= float(r["median_taps"]) <= float(r["worst_taps"])
+        # 10 deg in 10 mm lies outside one tap's cone (0.71 deg/mm): never done in one tap
+        assert 2 <= float(r["median_taps"]) <= float(r["p90_taps"]) <= float(r["worst_taps"])
+        assert float(r["success_within_10"]) >= 0.9, r  # the multi-tap planner reaches the goal
