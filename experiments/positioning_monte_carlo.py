@@ -123,21 +123,13 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
             planners[kind] = tj.planner(kind, **opts)
         timing[kind] = {"make": time.perf_counter() - t0}
 
-    def sim_for(plan):
-        if isinstance(plan, tj.planning.error_planners.ErrorPlanner):
-            @jax.jit
-            def sim(plan, dev, nz, st, g, k):
-                return jax.vmap(lambda a, b, c: tj.simulate_positioning(plan, body, surf, dev, a, b, c,
-                                                                        contact_model=model, noise=nz,
-                                                                        max_taps=MAX_TAPS, tolerance=TOL))(st, g, k)
-            return lambda *a: sim(plan, *a)
+    @jax.jit
+    def sim(plan, dev, nz, st, g, k):  # every planner is a pytree: one program per kind
+        return jax.vmap(lambda a, b, c: tj.simulate_positioning(plan, body, surf, dev, a, b, c, contact_model=model,
+                                                                noise=nz, max_taps=MAX_TAPS, tolerance=TOL))(st, g, k)
 
-        @jax.jit
-        def sim2(dev, nz, st, g, k):
-            return jax.vmap(lambda a, b, c: tj.simulate_positioning(plan, body, surf, dev, a, b, c,
-                                                                    contact_model=model, noise=nz,
-                                                                    max_taps=MAX_TAPS, tolerance=TOL))(st, g, k)
-        return sim2
+    def sim_for(plan):
+        return lambda *a: sim(plan, *a)
 
     rows, results, csv_rows = [], {}, []
     keys = jax.random.split(jax.random.PRNGKey(1), n)

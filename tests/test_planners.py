@@ -22,13 +22,14 @@ from tapjax.planning import error_planners as ep
 DEG = math.pi / 180
 
 
-def _grid(c=12.0, n=9):
-    ratio = jnp.linspace(0.0, c, n)
-    nan = jnp.full((n, 3, 3), jnp.nan)
-    return ep.RatioGrid(ratio, jnp.ones(n), jnp.zeros(n), jnp.ones(n, bool), jnp.asarray(c), nan, nan, nan)
-
-
 DEV = tj.Device(tj.Striker.rod(0.1138), math.sqrt(1.7e-3), math.sqrt(35e-3))  # unit speed 1: 1.7-35 mm
+
+
+def _grid(c=12.0, n=9):
+    """A cone with unit striker speed at every ratio: taps of 1.7-35 mm under DEV."""
+    ratio = jnp.linspace(0.0, c, n)
+    return tj.ReachableCone(jnp.asarray(c), jnp.asarray(c), ratio, jnp.ones(n), jnp.zeros(n),
+                            jnp.asarray(DEV.speed_min), jnp.asarray(DEV.speed_max), jnp.asarray(0))
 
 
 def test_conservative_interval_is_the_set_of_safe_first_taps():
@@ -55,7 +56,7 @@ def cones():
     u = ep.u_grid(121, 0.07)
     tol = jnp.array([1e-3, DEG])
     e_x = math.radians(0.1) / 1e-3
-    H = jax.jit(ep.multi_tap_cones, static_argnums=5)(grid, DEV, u, e_x, tol, 6)
+    H = jax.jit(ep.multi_tap_cones, static_argnums=4)(grid, u, e_x, tol, 6)
     return grid, u, tol, e_x, np.asarray(H)
 
 
@@ -194,12 +195,12 @@ def test_expected_distance_covariance_against_monte_carlo(plans):
     errors, and the affine-in-length Jacobian against tap_sensitivity at that length."""
     table, ps = plans
     plan = ps["expected-distance"]
-    L, r = 0.015, 0.6 * float(plan.grid.c)
+    L, r = 0.015, 0.6 * float(plan.cone.c)
     sens = tj.tap_sensitivity(BODY, SURF, WORLD_DEV.striker, MODEL, distance=L, rotation=r * L,
                               tip_radius=WORLD_DEV.tip_radius, deceleration=WORLD_DEV.deceleration, table=table,
                               physical=False)
     no_params = jnp.zeros(3)
-    S = np.asarray(ep.tap_covariance(plan.grid, WORLD_DEV, no_params, L, r))
+    S = np.asarray(ep.tap_covariance(plan.cone, WORLD_DEV, no_params, L, r))
     var_s, var_v = ep.striker_variances(WORLD_DEV)
     J = np.asarray(sens.striker)
     Cs = np.diag(np.r_[np.asarray(var_s), float(var_v) * float(sens.nominal.speed) ** 2])

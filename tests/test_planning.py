@@ -311,6 +311,22 @@ def test_plan_done_and_unreachable(closed_loop):
     assert np.all(np.isnan(np.asarray(t.contact[5])))
 
 
+def test_exact_two_tap_tolerance_is_traced(plan):
+    """A tolerance given to the call replaces the planner's without recompiling (the
+    planner is a pytree, its tolerance a leaf)."""
+    from tapjax.planning import planners
+
+    goal = jnp.array([0.0005, 0.0, math.radians(0.5)])
+    t = plan(jnp.zeros(3), goal)
+    compiled = planners._plan_exact._cache_size()
+    t2 = plan(jnp.zeros(3), goal, jnp.array([1e-4, math.radians(0.1)]))
+    t3 = plan(jnp.zeros(3), goal, jnp.array([1e-3, math.radians(0.4)]))
+    assert bool(t.done) and not bool(t2.done) and not bool(t3.done)  # 0.5 deg > 0.4 deg
+    assert planners._plan_exact._cache_size() == compiled
+    with pytest.raises(ValueError, match="tolerance"):
+        plan(jnp.zeros(3), goal, jnp.array([1e-3]))
+
+
 # ------------------------------------------------------------------------- closed loop
 
 

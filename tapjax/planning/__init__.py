@@ -13,8 +13,8 @@ backprojection, the two-tap set of Fig. 4.1 and the local set of Fig. 4.2), the 
 staircase of one-direction taps (:func:`directional_cone`, :func:`staircase_distance`,
 :func:`staircase_two_tap`; section 4.2.1), :func:`one_tap_reachable_general` (any convex
 body: solve, impact cone, strike; section 4.2) and :func:`make_planner` (``tapjax.planner``: a
-jitted ``plan(pose, goal) -> Tap``; kind ``"exact-two-tap"``; :func:`planner` fills in
-the thesis's set-up, :func:`tapjax.thesis_setup`).  :func:`simulate_positioning` runs a planner in closed
+callable pytree ``plan(pose, goal, tolerance=None) -> Tap``, the tolerance traced; kind
+``"exact-two-tap"``; :func:`planner` fills in the thesis's set-up, :func:`tapjax.thesis_setup`).  :func:`simulate_positioning` runs a planner in closed
 loop in a perturbed world (the positioning experiments of section 7.2, simulated).
 
 The sensitivity of a tap (section 7.3.2) -- :func:`tap_sensitivity` (the Jacobian

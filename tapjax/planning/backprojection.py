@@ -44,6 +44,7 @@ import jax.numpy as jnp
 from .._core.pytree import pytree_dataclass
 from .._core.status import RESULTS
 from .._sliding.integrator import DEFAULT_RTOL
+from .sensitivity import tap_sensitivity
 from .reachability import (_SPEED_SLACK, _displacement, _unit_taps, check_axisymmetric_planning,
                            max_rotation_ratio, wrap_angle)
 
@@ -53,14 +54,22 @@ __all__ = ["ReachableCone", "reachable_cone", "two_tap_region", "local_two_tap_s
 @pytree_dataclass
 class ReachableCone:
     """The one-tap reachable displacement cone of an axisymmetric body and a device
-    (:func:`reachable_cone`; module docstring).
+    (:func:`reachable_cone`; module docstring) -- the one tabulation of the unit taps
+    that the Ch. 4 tools and the planners of :mod:`tapjax.planning.error_planners` share.
 
     c : the largest ``|theta / x|`` [rad/m] (the impact cone's edge, or the incidence
-        limit's); c_cone : the impact cone's edge alone [rad/m];
-    ratios : (n,) grid of ``theta / x`` in ``[0, c]`` [rad/m]; unit_speed : (n,) the
+        limit's, interpolated between grid ratios; a planner narrows it by its margin,
+        :meth:`narrowed`); c_cone : the impact cone's edge alone [rad/m];
+    ratios : (n,) grid of ``theta / x`` in ``[0, c_cone)`` [rad/m]; unit_speed : (n,) the
         striker speed of a 1 m tap at each ratio [m/s] (speeds scale with ``sqrt(x)``);
     incidence : (n,) its angle of incidence [rad]; speed_min, speed_max : the device's
-        range [m/s]; status : ``converged`` when every unit tap on the grid solved.
+        range [m/s]; status : ``converged`` when every unit tap on the grid solved;
+    jac_a, jac_b : (n, 3, 3) or None: the striker Jacobian ``d(x, y, theta) / d(i, j,
+        beta)`` of a tap of length ``L`` at each ratio is ``L jac_a + jac_b`` (tap frame,
+        ``x`` along the tap; SI units); jac_p : (n, 3, 3) or None: ``d(x, y, theta) /
+        d(mu, torque_scale, e)`` per metre of tap (``reachable_cone(...,
+        jacobians=True)``; affine / linear in ``L`` by trajectory scaling, see
+        :mod:`tapjax.planning.error_planners`).
     """
 
     c: jax.Array
@@ -71,16 +80,48 @@ class ReachableCone:
     speed_min: jax.Array
     speed_max: jax.Array
     status: jax.Array
+    jac_a: jax.Array | None = None
+    jac_b: jax.Array | None = None
+    jac_p: jax.Array | None = None
+
+    @property
+    def usable(self):
+        """(n,) the grid ratios inside the cone (``<= c``) whose unit tap solved."""
+        return (self.ratios <= self.c * (1.0 + 1e-12)) & jnp.isfinite(self.unit_speed)
+
+    def narrowed(self, margin):
+        """The same cone with its edge ``c`` moved in by the relative ``margin`` (a
+        planner's safety margin against the interpolation of the edge)."""
+        return self.replace(c=self.c * (1.0 - jnp.asarray(margin, self.c.dtype)))
+
+    def interpolate(self, values, ratio):
+        """``values`` ((n, ...) on :attr:`ratios`) interpolated linearly at ``|ratio|``
+        (any shape ``s``: the result is ``s + values.shape[1:]``; clamped to the grid's
+        ends).  Uses only the two grid points around ``|ratio|`` (a failed unit tap
+        beyond the edge never leaks into values inside the cone)."""
+        xp = self.ratios
+        n = xp.shape[0]
+        x = jnp.abs(ratio)
+        k = jnp.clip(jnp.searchsorted(xp, x), 1, n - 1)
+        w = jnp.clip((x - xp[k - 1]) / (xp[k] - xp[k - 1]), 0.0, 1.0)
+        w = w.reshape(w.shape + (1,) * (values.ndim - 1))
+        return values[k - 1] * (1.0 - w) + values[k] * w
 
     def translation_range(self, ratio):
         """``(x_min, x_max)`` [m]: the translations of one tap whose ``|theta / x|`` is
         ``ratio`` [rad/m] (NaN outside the cone).  Works on arrays."""
         r = jnp.abs(jnp.asarray(ratio, self.c.dtype))
-        s1 = jnp.interp(r, self.ratios, self.unit_speed)
+        s1 = self.interpolate(self.unit_speed, r)
         inside = r <= self.c * (1.0 + 1e-12)
         lo = jnp.where(inside, (self.speed_min / s1) ** 2, jnp.nan)
         hi = jnp.where(inside, (self.speed_max / s1) ** 2, jnp.nan)
         return lo, hi
+
+    def length_bounds(self):
+        """``(max x_min, min x_max)`` [m]: the tap lengths that every ratio of the cone
+        allows (the grid ratios inside it and its edge ``c``)."""
+        lo, hi = self.translation_range(jnp.minimum(self.ratios, self.c))
+        return jnp.nanmax(lo), jnp.nanmin(hi)
 
     def contains(self, displacement):
         """Whether one tap gives ``displacement = (dx, dy, dtheta)`` [m, m, rad] (any
@@ -100,33 +141,62 @@ class ReachableCone:
         return self.contains(jnp.concatenate([d[..., :2], wrap_angle(d[..., 2:])], -1))
 
 
+#: The tap lengths [m] whose Jacobians give the affine law ``L jac_a + jac_b``.
+_JAC_LENGTHS = (0.01, 0.03)
+
+
 def reachable_cone(body, surface, device, contact_model, *, table=None, grid: int = 65,
-                   rtol=DEFAULT_RTOL) -> ReachableCone:
+                   rtol=DEFAULT_RTOL, jacobians: bool = False) -> ReachableCone:
     """The reachable displacement cone of the axisymmetric ``body`` on ``surface`` struck by
     ``device`` through ``contact_model`` (module docstring; thesis Figs. 4.1, 4.4-4.5).
 
     One vmapped :func:`tapjax.nominal_tap` of ``grid`` (static) 1 m taps with ratios in
-    ``[0, c_cone]`` (on ``table`` when given: an :func:`tapjax.axisymmetric_table`); the
+    ``[0, c_cone)`` (on ``table`` when given: an :func:`tapjax.axisymmetric_table`); the
     cone's edge is where the incidence reaches ``device.max_incidence`` (linear
-    interpolation on the grid) when that comes first.  ``jit``-able; values only.
+    interpolation on the grid) when that comes first, or the last ratio whose unit tap
+    solved.  ``jacobians=True`` (static) adds the tap Jacobians (one vmapped
+    :func:`tapjax.tap_sensitivity` at 10 mm and 30 mm per ratio, the edge ratio taken
+    inside the cone).  ``jit``-able; values only.
     """
     check_axisymmetric_planning(body, surface, device, contact_model)
     if int(grid) < 3:
         raise ValueError(f"grid must be an integer >= 3, got {grid}")
+    n = int(grid)
     c_cone = max_rotation_ratio(body, surface, contact_model, table=table, rtol=rtol)
     dtype = c_cone.dtype
-    ratios = jnp.linspace(0.0, 1.0, int(grid), dtype=dtype) * c_cone * (1.0 - 1e-9)
+    ratios = jnp.linspace(0.0, 1.0, n, dtype=dtype) * c_cone * (1.0 - 1e-9)
     units = _unit_taps(body, surface, device, contact_model, ratios, table, 1e-10, 40, rtol)
     ok = units.status == RESULTS.converged
     inc = jnp.abs(jnp.where(ok, units.incidence, jnp.inf))
     bad = inc > device.max_incidence
-    k = jnp.where(jnp.any(bad), jnp.argmax(bad), int(grid))
-    k0, k1 = jnp.clip(k - 1, 0, int(grid) - 1), jnp.clip(k, 0, int(grid) - 1)
+    k = jnp.where(jnp.any(bad), jnp.argmax(bad), n)
+    k0, k1 = jnp.clip(k - 1, 0, n - 1), jnp.clip(k, 0, n - 1)
     lo, hi = inc[k0], inc[k1]
     w = jnp.clip((device.max_incidence - lo) / jnp.where(hi > lo, hi - lo, 1.0), 0.0, 1.0)
-    c = jnp.where(k >= int(grid), ratios[-1], ratios[k0] + w * (ratios[k1] - ratios[k0]))
+    w = jnp.where(jnp.isfinite(hi), w, 0.0)
+    c = jnp.where(k >= n, ratios[-1], ratios[k0] + w * (ratios[k1] - ratios[k0]))
     status = jnp.where(jnp.all(ok), RESULTS.converged, RESULTS.not_converged).astype(jnp.int32)
-    return ReachableCone(c, c_cone, ratios, units.speed, units.incidence, device.speed_min, device.speed_max, status)
+    speed = jnp.where(ok, units.speed, jnp.nan)
+    cone = ReachableCone(c, c_cone, ratios, speed, units.incidence, device.speed_min, device.speed_max, status)
+    if not jacobians:
+        return cone
+    L1, L2 = _JAC_LENGTHS
+
+    def sens(L, r):
+        s = tap_sensitivity(body, surface, device.striker, contact_model, distance=L, rotation=r * L,
+                            tip_radius=device.tip_radius, deceleration=device.deceleration, table=table,
+                            physical=True, rtol=rtol)
+        return s.striker[:, :3], s.physical[:, :3]
+
+    # one vmapped jacfwd over both lengths (one compiled program); ratios beyond the
+    # edge are taken at the edge
+    r_in = jnp.minimum(ratios, c)
+    js, ps = jax.vmap(sens)(jnp.concatenate([jnp.full(n, L1, dtype), jnp.full(n, L2, dtype)]),
+                            jnp.concatenate([r_in, r_in]))
+    j1, j2, p1 = js[:n], js[n:], ps[:n]
+    jac_a = (j2 - j1) / (L2 - L1)
+    jac_b = j1 - L1 * jac_a
+    return cone.replace(jac_a=jac_a, jac_b=jac_b, jac_p=p1 / L1)
 
 
 def two_tap_region(cone: ReachableCone, displacement, x1, theta1):

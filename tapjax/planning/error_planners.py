@@ -14,7 +14,8 @@ impact cone and the device's incidence limit, less a margin) with ``|s|`` betwee
 ``(v_min / s1(r))^2`` and ``(v_max / s1(r))^2``, ``s1(r)`` the striker speed of a 1 m tap
 of ratio ``r = t / s`` (trajectory scaling, section 2.1.6).  ``s1``, the incidence and,
 for ``"expected-distance"``, the tap Jacobians are tabulated once per planner on a grid
-of ratios (:class:`RatioGrid`); the strike of the chosen tap is then solved exactly
+of ratios (a :class:`~tapjax.ReachableCone`, the same type the Ch. 4 tools use, its edge
+moved in by ``cone_margin``); the strike of the chosen tap is then solved exactly
 (:func:`tapjax.nominal_tap` of its ratio, scaled) and checked against the device.
 
 Error models (section 7.1.2, Eqs. 7.1-7.3)
@@ -88,6 +89,7 @@ physical values of the same shapes.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import jax
@@ -98,10 +100,11 @@ from .._core.pytree import pytree_dataclass
 from .._core.status import RESULTS
 from .._core.validation import check_pose
 from ._tap_plan import THESIS_PARAMETER_SD, masked_tap, resolve_table
-from .reachability import max_rotation_ratio, scale_unit_tap, wrap_angle
-from .sensitivity import nominal_tap, tap_sensitivity
+from .backprojection import ReachableCone, reachable_cone
+from .reachability import scale_unit_tap, wrap_angle
+from .sensitivity import nominal_tap
 
-__all__ = ["RatioGrid", "ErrorPlanner", "ratio_grid", "tap_covariance", "hit_probability", "multi_tap_cones",
+__all__ = ["ErrorPlanner", "tap_covariance", "hit_probability", "multi_tap_cones",
            "conservative_interval"]
 
 _SLACK = 1e-9
@@ -110,96 +113,10 @@ _MIRROR_OUT = jnp.array([1.0, -1.0, -1.0])  # (x, y, theta) of a mirrored tap (y
 _MIRROR_IN = jnp.array([1.0, -1.0, -1.0])   # (i, j, beta) of a mirrored striker
 
 
-@pytree_dataclass
-class RatioGrid:
-    """Unit taps of an axisymmetric body on a grid of ratios (module docstring).
-
-    ratio : (n,) ``|theta / x|`` of 1 m taps from 0 to the impact cone's edge [rad/m].
-    speed : (n,) their striker speeds [m/s] (a tap of length ``L`` needs ``speed sqrt(L)``).
-    incidence : (n,) their angles of incidence [rad].
-    usable : (n,) solved, and within the device's incidence limit.
-    c : the usable cone (the largest usable grid ratio, less the margin) [rad/m].
-    jac_a, jac_b : (n, 3, 3) the striker Jacobian ``d(x, y, theta) / d(i, j, beta)`` of a
-        tap of length ``L`` is ``L jac_a + jac_b`` (tap frame: ``x`` along the tap) [1/m,
-        -, m/rad ...: SI]; jac_p : (n, 3, 3) ``d(x, y, theta) / d(mu, torque_scale, e)``
-        per metre of tap.  NaN unless asked for.
-    """
-
-    ratio: jax.Array
-    speed: jax.Array
-    incidence: jax.Array
-    usable: jax.Array
-    c: jax.Array
-    jac_a: jax.Array
-    jac_b: jax.Array
-    jac_p: jax.Array
-
-
-def ratio_grid(body, surface, device, contact_model, table, *, n: int = 33, cone_margin=1e-3,
-               jacobians: bool = False) -> RatioGrid:
-    """Tabulate the unit taps (and with ``jacobians=True`` the tap Jacobians at 10 mm and
-    30 mm, whose affine fit in the length gives ``jac_a``, ``jac_b``) on ``n`` ratios."""
-    c_cone = max_rotation_ratio(body, surface, contact_model, table=table)
-    ratio = jnp.linspace(0.0, 1.0, n) * c_cone * (1.0 - 1e-6)
-    units = jax.vmap(lambda r: nominal_tap(body, surface, device.striker, contact_model, distance=jnp.ones_like(r),
-                                           rotation=r, deceleration=device.deceleration, table=table,
-                                           forward=False))(ratio)
-    usable = (units.status == RESULTS.converged) & (jnp.abs(units.incidence) <= device.max_incidence)
-    first_bad = jnp.where(jnp.all(usable), n, jnp.argmin(usable))
-    c = ratio[jnp.maximum(first_bad - 1, 0)] * (1.0 - cone_margin)
-    usable = usable & (jnp.arange(n) < first_bad)
-    nan = jnp.full((n, 3, 3), jnp.nan)
-    if not jacobians:
-        return RatioGrid(ratio, units.speed, units.incidence, usable, c, nan, nan, nan)
-    L1, L2 = 0.01, 0.03
-
-    def sens(L, r):
-        s = tap_sensitivity(body, surface, device.striker, contact_model, distance=L, rotation=r * L,
-                            tip_radius=device.tip_radius, deceleration=device.deceleration, table=table,
-                            physical=True)
-        return s.striker[:, :3], s.physical[:, :3]
-
-    # the last grid ratio sits on the cone's edge: its Jacobian is taken just inside;
-    # one vmapped jacfwd over both lengths (one compiled program)
-    r_in = jnp.minimum(ratio, c)
-    js, ps = jax.vmap(sens)(jnp.concatenate([jnp.full(n, L1), jnp.full(n, L2)]), jnp.concatenate([r_in, r_in]))
-    j1, j2, p1 = js[:n], js[n:], ps[:n]
-    jac_a = (j2 - j1) / (L2 - L1)
-    jac_b = j1 - L1 * jac_a
-    return RatioGrid(ratio, units.speed, units.incidence, usable, c, jac_a, jac_b, p1 / L1)
-
-
-def _lerp(grid, r, values):
-    """``values`` (n, ...) interpolated linearly at ``|r|`` on ``grid.ratio``."""
-    xp = grid.ratio
-    n = xp.shape[0]
-    x = jnp.abs(r)
-    k = jnp.clip(jnp.searchsorted(xp, x), 1, n - 1)
-    w = jnp.clip((x - xp[k - 1]) / (xp[k] - xp[k - 1]), 0.0, 1.0)
-    w = w.reshape(w.shape + (1,) * (values.ndim - 1))
-    return values[k - 1] * (1.0 - w) + values[k] * w
-
-
-def translation_range(grid, device, r):
-    """``(lo, hi)`` [m]: the tap lengths the device's speed range gives at the ratio
-    ``r`` (empty, ``(inf, 0)``, outside the usable cone)."""
-    s1 = _lerp(grid, r, grid.speed)
-    inside = jnp.abs(r) <= grid.c * (1.0 + 1e-12)
-    lo = jnp.where(inside, (device.speed_min / s1) ** 2, jnp.inf)
-    hi = jnp.where(inside, (device.speed_max / s1) ** 2, 0.0)
-    return lo, hi
-
-
-def _in_range(grid, device, L, r):
-    lo, hi = translation_range(grid, device, r)
+def _in_range(cone, L, r):
+    """The tap length ``L`` [m] at the ratio ``r`` is in the cone and the device's speed range."""
+    lo, hi = cone.translation_range(r)
     return (L >= lo * (1.0 - 1e-9)) & (L <= hi * (1.0 + 1e-9)) & (L > 0)
-
-
-def _range_bounds(grid, device):
-    """The tap lengths every usable ratio allows: ``(max lo, min hi)`` [m]."""
-    lo = jnp.where(grid.usable, (device.speed_min / grid.speed) ** 2, 0.0)
-    hi = jnp.where(grid.usable, (device.speed_max / grid.speed) ** 2, jnp.inf)
-    return jnp.max(lo), jnp.min(hi)
 
 
 def striker_variances(device):
@@ -210,16 +127,19 @@ def striker_variances(device):
                        device.angle_sd**2 + ha**2 / 12.0]), device.speed_sd**2)
 
 
-def tap_covariance(grid, device, parameter_sd, L, r):
+def tap_covariance(cone, device, parameter_sd, L, r):
     """Linearised covariance (3, 3) of the rest pose of a tap of length ``L`` [m] and ratio
     ``r`` [rad/m], tap frame (``x`` along the tap) [m^2, m^2 rad, rad^2] (module
-    docstring; ``grid`` made with ``jacobians=True``; ``parameter_sd`` the standard
+    docstring; ``cone`` a :class:`ReachableCone` made with ``jacobians=True``;
+    ``device`` gives the striker's spreads; ``parameter_sd`` the standard
     deviations of ``(mu, torque_scale, e)``)."""
     sign = jnp.where(r < 0, -1.0, 1.0)
     mo = jnp.where(sign < 0, _MIRROR_OUT, 1.0)
     mi = jnp.where(sign < 0, _MIRROR_IN, 1.0)
-    Js = (L * _lerp(grid, r, grid.jac_a) + _lerp(grid, r, grid.jac_b)) * mo[:, None] * mi[None, :]
-    Jp = L * _lerp(grid, r, grid.jac_p) * mo[:, None]
+    if cone.jac_a is None:
+        raise ValueError("tap_covariance needs a cone made with reachable_cone(..., jacobians=True)")
+    Js = (L * cone.interpolate(cone.jac_a, r) + cone.interpolate(cone.jac_b, r)) * mo[:, None] * mi[None, :]
+    Jp = L * cone.interpolate(cone.jac_p, r) * mo[:, None]
     var_s, var_v = striker_variances(device)
     F = jnp.stack([L, jnp.zeros_like(L), r * L])
     psd = jnp.asarray(parameter_sd)
@@ -255,11 +175,11 @@ def u_grid(points: int, extent):
     return extent * jnp.sign(w) * w * w
 
 
-def multi_tap_cones(grid, device, u, e_x, tolerance, levels: int):
+def multi_tap_cones(cone, u, e_x, tolerance, levels: int):
     """``H`` (levels + 1, len(u)) [rad]: the union of cones ``0..k`` is ``|a| <= H[k](u)``
     (module docstring; ``_NEG`` where there is none)."""
-    lo, hi = _range_bounds(grid, device)
-    c = grid.c
+    lo, hi = cone.length_bounds()
+    c = cone.c
     s = jnp.abs(u[None, :] - u[:, None])  # [i, j]: from u_i to u_j
     reach = (s >= lo) & (s <= hi)
     H = jnp.where(jnp.abs(u) <= tolerance[0], tolerance[1], _NEG)
@@ -291,7 +211,7 @@ class ErrorPlanner:
     device: object
     contact_model: object
     table: object
-    grid: RatioGrid
+    cone: ReachableCone
     tolerance: jax.Array
     rotation_error: jax.Array
     parameter_sd: jax.Array
@@ -313,7 +233,13 @@ class ErrorPlanner:
         """``(u, H)``: the multi-tap cone sequence (:func:`multi_tap_cones`) for plotting."""
         tol = self.tolerance if tolerance is None else jnp.asarray(tolerance)
         u = u_grid(self.points, self.extent)
-        return u, multi_tap_cones(self.grid, self.device, u, self.rotation_error, tol, self.levels)
+        return u, multi_tap_cones(self.cone, u, self.rotation_error, tol, self.levels)
+
+    @property
+    def grid(self):
+        """The planner's :class:`ReachableCone` (its edge narrowed by ``cone_margin``; the
+        name the first planners used)."""
+        return self.cone
 
 
 def _command(P, pose, phi, s, t):
@@ -323,7 +249,7 @@ def _command(P, pose, phi, s, t):
     ok_in = L > 0
     Ls = jnp.where(ok_in, L, 1.0)
     direction = phi + jnp.where(s < 0, jnp.pi, 0.0)
-    ratio = jnp.clip(t / Ls, -P.grid.c, P.grid.c)
+    ratio = jnp.clip(t / Ls, -P.cone.c, P.cone.c)
     unit = nominal_tap(P.body, P.surface, P.device.striker, P.contact_model, distance=jnp.ones_like(ratio),
                        rotation=ratio, deceleration=P.device.deceleration, table=P.table, forward=False)
     twist0, contact, normal, incidence, speed = scale_unit_tap(unit, Ls, direction, pose[2])
@@ -339,14 +265,14 @@ def _command(P, pose, phi, s, t):
 def _direct(P, D, A):
     """The goal ``(D, A)`` is one tap away (cone and speed range)."""
     r = A / jnp.where(D > 0, D, 1.0)
-    return (D > 0) & (jnp.abs(r) <= P.grid.c * (1.0 + 1e-12)) & _in_range(P.grid, P.device, D, r)
+    return (D > 0) & (jnp.abs(r) <= P.cone.c * (1.0 + 1e-12)) & _in_range(P.cone, D, r)
 
 
 def _conservative(P, D, A, tol):
     """``(s, t, taps_left, found)`` of the conservative two-tap planner."""
     e = P.rotation_error
-    c = P.grid.c
-    lo_all, hi_all = _range_bounds(P.grid, P.device)
+    c = P.cone.c
+    lo_all, hi_all = P.cone.length_bounds()
     n = 8 * P.candidates
     w = (jnp.arange(n) + 1.0) / n
     x_fwd = (D + hi_all) * w
@@ -359,8 +285,8 @@ def _conservative(P, D, A, tol):
     r1 = theta1 / safe(L1)
     r2a = (a - theta1 * (1.0 - e)) / safe(L2)
     r2b = (a - theta1 * (1.0 + e)) / safe(L2)
-    feasible = ((lo <= hi) & _in_range(P.grid, P.device, L1, r1) & _in_range(P.grid, P.device, L2, r2a)
-                & _in_range(P.grid, P.device, L2, r2b) & (L2 > 0))
+    feasible = ((lo <= hi) & _in_range(P.cone, L1, r1) & _in_range(P.cone, L2, r2a)
+                & _in_range(P.cone, L2, r2b) & (L2 > 0))
     total = jnp.where(feasible, L1 + L2, jnp.inf)
     best = jnp.min(total)
     pick = jnp.argmin(jnp.where(feasible & (total <= best * (1.0 + 1e-9)), L1, jnp.inf))
@@ -375,11 +301,11 @@ def _conservative(P, D, A, tol):
 def _multi(P, D, A, tol):
     """``(s, t, taps_left, found)`` of the multi-tap planner (cones, entry choices)."""
     e = P.rotation_error
-    c = P.grid.c
+    c = P.cone.c
     u = u_grid(P.points, P.extent)
-    H = multi_tap_cones(P.grid, P.device, u, e, tol, P.levels)
+    H = multi_tap_cones(P.cone, u, e, tol, P.levels)
     K = H.shape[0]
-    lo_all, hi_all = _range_bounds(P.grid, P.device)
+    lo_all, hi_all = P.cone.length_bounds()
     a0 = -A  # the body's rotation relative to the goal
     s = u + D  # landing on u_j from u = -D
     L = jnp.abs(s)
@@ -400,10 +326,10 @@ def _multi(P, D, A, tol):
     amin = jnp.min(jnp.where(cand, jnp.abs(a1), jnp.inf))
     cand = cand & (jnp.abs(a1) <= amin + 1e-9)
     prev = jnp.where(best > 0, H[jnp.maximum(best - 1, 0)], _NEG)
-    cone = (H[jnp.minimum(best, K - 1)] > prev + 1e-12) & (H[jnp.minimum(best, K - 1)] > _NEG / 2)
+    in_cone = (H[jnp.minimum(best, K - 1)] > prev + 1e-12) & (H[jnp.minimum(best, K - 1)] > _NEG / 2)
 
     def middle(side):
-        m = cone & (jnp.sign(u) == side)
+        m = in_cone & (jnp.sign(u) == side)
         return 0.5 * (jnp.min(jnp.where(m, u, jnp.inf)) + jnp.max(jnp.where(m, u, -jnp.inf)))
 
     mid = jnp.where(u >= 0, middle(1.0), middle(-1.0))
@@ -424,9 +350,9 @@ def _multi(P, D, A, tol):
 
 def _expected(P, D, A, tol):
     """``(s, t, taps_left, found)`` of the expected-distance planner."""
-    grid, dev = P.grid, P.device
-    c = grid.c
-    lo_all, hi_all = _range_bounds(grid, dev)
+    cone, dev = P.cone, P.device
+    c = cone.c
+    lo_all, hi_all = cone.length_bounds()
     n = P.candidates
     w = jnp.linspace(0.0, 1.0, n)
     lengths = lo_all * (hi_all / lo_all) ** w  # geometric: dense at the short taps
@@ -443,9 +369,9 @@ def _expected(P, D, A, tol):
     is_direct = jnp.arange(s_c.shape[0]) == s_c.shape[0] - 1
     L = jnp.abs(s_c)
     r = t_c / jnp.where(L > 0, L, 1.0)
-    ok = _in_range(grid, dev, L, r) & (jnp.abs(r) <= c * (1.0 + 1e-12))
+    ok = _in_range(cone, L, r) & (jnp.abs(r) <= c * (1.0 + 1e-12))
     psd = P.parameter_sd
-    S1 = jax.vmap(lambda Li, ri: tap_covariance(grid, dev, psd, Li, ri))(L, r)
+    S1 = jax.vmap(lambda Li, ri: tap_covariance(cone, dev, psd, Li, ri))(L, r)
     # to the line frame (x towards the goal): a tap away is the tap frame turned by pi
     flip = jnp.where(s_c < 0, -1.0, 1.0)
     R = jax.vmap(lambda fl: jnp.diag(jnp.stack([fl, fl, 1.0])))(flip)
@@ -455,9 +381,9 @@ def _expected(P, D, A, tol):
     A1 = A - t_c
     L2 = jnp.abs(u1)
     r2 = A1 / jnp.where(L2 > 0, L2, 1.0)
-    S2 = jax.vmap(lambda Li, ri: tap_covariance(grid, dev, psd, Li, ri))(L2, r2)
+    S2 = jax.vmap(lambda Li, ri: tap_covariance(cone, dev, psd, Li, ri))(L2, r2)
     p_last = jax.vmap(hit_probability, (0, None))(S2, tol)
-    lo2, hi2 = translation_range(grid, dev, r2)
+    lo2, hi2 = cone.translation_range(r2)
     sg_u = jnp.where(u1 >= 0, 1.0, -1.0)
     sg_a = jnp.where(A1 >= 0, 1.0, -1.0)
     # cone margin c L2 - |A1| and its standard deviation under the first tap's errors
@@ -527,27 +453,21 @@ def make_error_planner(kind, body, surface, device, contact_model, *, tolerance,
         raise ValueError(f"tap_cost must be finite and >= 0, got {tap_cost!r}")
     table = resolve_table(table, body, surface, direct_ok=False,
                           hint=f"the {kind} planner runs on the axisymmetric table (a disk or annulus)")
-    grid = _ratio_grid_jit(body, surface, device, contact_model, table, cone_margin, kind == "expected-distance")
-    if not bool(jnp.any(grid.usable[1:])):
+    cone = _planner_cone(body, surface, device, contact_model, table, kind == "expected-distance")
+    margin = float(cone_margin)
+    if not 0.0 <= margin < 1.0:
+        raise ValueError(f"cone_margin must be a relative margin in [0, 1), got {cone_margin!r}")
+    cone = cone.narrowed(margin)
+    if not float(cone.c) > 0.0:
         raise ValueError("the device cannot make any rotating tap of this body (incidence limit or no strike)")
     if extent is None:
-        extent = 2.0 * float(_range_bounds(grid, device)[1])
+        extent = 2.0 * float(cone.length_bounds()[1])
     dtype = jnp.result_type(float)
-    return ErrorPlanner(kind, body, surface, device, contact_model, table, grid, jnp.asarray(tolerance, dtype),
+    return ErrorPlanner(kind, body, surface, device, contact_model, table, cone, jnp.asarray(tolerance, dtype),
                         jnp.asarray(e, dtype), jnp.asarray(psd, dtype), jnp.asarray(tc, dtype),
                         jnp.asarray(float(extent), dtype), levels, points, candidates, bool(away))
 
 
-@jax.jit
-def _ratio_grid_jac(body, surface, device, contact_model, table, cone_margin):
-    return ratio_grid(body, surface, device, contact_model, table, cone_margin=cone_margin, jacobians=True)
-
-
-@jax.jit
-def _ratio_grid_plain(body, surface, device, contact_model, table, cone_margin):
-    return ratio_grid(body, surface, device, contact_model, table, cone_margin=cone_margin, jacobians=False)
-
-
-def _ratio_grid_jit(body, surface, device, contact_model, table, cone_margin, jacobians):
-    f = _ratio_grid_jac if jacobians else _ratio_grid_plain
-    return f(body, surface, device, contact_model, table, jnp.asarray(cone_margin, jnp.result_type(float)))
+@functools.partial(jax.jit, static_argnames="jacobians")
+def _planner_cone(body, surface, device, contact_model, table, jacobians):
+    return reachable_cone(body, surface, device, contact_model, table=table, jacobians=jacobians)

@@ -3,8 +3,9 @@ thesis section 7.2).
 
 A planner is made once for a body, surface, device and contact model
 (:func:`make_planner`; ``tapjax.planner`` fills in the thesis's aluminium-disk set-up)
-and is a jitted callable ``plan(pose, goal) -> Tap``: the world-frame poses ``(x, y,
-theta)`` [m, m, rad] of the body now and of the goal.  As in the thesis the rule is
+and is a callable pytree ``plan(pose, goal, tolerance=None) -> Tap``: the world-frame
+poses ``(x, y, theta)`` [m, m, rad] of the body now and of the goal; a tolerance given
+replaces the planner's (traced: no recompilation).  As in the thesis the rule is
 applied again after every tap (replanning), so a plan is only ever its first tap.
 
 Implemented kinds
@@ -54,6 +55,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._core.pytree import pytree_dataclass
 from .._core.status import RESULTS
 from .._core.validation import check_pose
 from .._sliding.integrator import DEFAULT_RTOL
@@ -62,7 +64,7 @@ from ._tap_plan import THESIS_PARAMETER_SD, Tap, masked_tap, resolve_table
 from .error_planners import make_error_planner
 from .reachability import _search, check_axisymmetric_planning, scale_unit_tap, wrap_angle
 
-__all__ = ["Tap", "make_planner", "planner", "PLANNER_KINDS", "PLANNED_KINDS", "THESIS_PARAMETER_SD"]
+__all__ = ["Tap", "ExactTwoTapPlanner", "make_planner", "planner", "PLANNER_KINDS", "PLANNED_KINDS", "THESIS_PARAMETER_SD"]
 
 #: The planners that exist (``make_planner(kind)``).
 PLANNER_KINDS = ("exact-two-tap", "conservative-two-tap", "multi-tap", "expected-distance")
@@ -81,8 +83,8 @@ def _tolerance(tolerance):
 def make_planner(kind, body, surface, device, contact_model, *, tolerance=(1e-3, math.radians(1.0)), table=True,
                  away=None, cone_margin=1e-3, candidates=None, **options):
     """A planner of ``kind`` for ``body`` on ``surface`` struck by ``device`` (a
-    :class:`tapjax.Device`) through ``contact_model``: a jitted ``plan(pose, goal) -> Tap``
-    (module docstring for the kinds and options).
+    :class:`tapjax.Device`) through ``contact_model``: a callable pytree ``plan(pose, goal,
+    tolerance=None) -> Tap`` (module docstring for the kinds and options).
 
     ``pose``, ``goal``: world-frame ``(x, y, theta)`` [m, m, rad], shape (3,) (``jax.vmap``
     the plan for batches).  The plan is a forward computation (no derivatives: its
@@ -95,6 +97,8 @@ def make_planner(kind, body, surface, device, contact_model, *, tolerance=(1e-3,
         raise ValueError(f"kind must be one of the planners {PLANNER_KINDS}, got {kind!r}")
     check_axisymmetric_planning(body, surface, device, contact_model)
     tol = _tolerance(tolerance)
+    if not 0.0 <= float(cone_margin) < 1.0:
+        raise ValueError(f"cone_margin must be a relative margin in [0, 1), got {cone_margin!r}")
     if kind != "exact-two-tap":
         return make_error_planner(kind, body, surface, device, contact_model, tolerance=tol, table=table,
                                   away=True if away is None else bool(away), cone_margin=cone_margin,
@@ -105,29 +109,59 @@ def make_planner(kind, body, surface, device, contact_model, *, tolerance=(1e-3,
     candidates = 48 if candidates is None else int(candidates)
     tab = resolve_table(table, body, surface, direct_ok=True, hint="make the planner with table=False")
 
-    def plan(pose, goal):
-        pose, goal = check_pose(pose, "pose"), check_pose(goal, "goal")
-        disp = goal - pose
-        disp = disp.at[2].set(wrap_angle(disp[2]))
-        valid = jnp.all(jnp.isfinite(pose)) & jnp.all(jnp.isfinite(goal))
-        disp = jnp.where(valid, disp, 0.0)
-        done = (jnp.sqrt(jnp.sum(disp[:2] ** 2)) <= tol[0]) & (jnp.abs(disp[2]) <= tol[1])
-        found = _search(body, surface, device, contact_model, disp, tab, away, cone_margin, candidates, 1e-10, 40,
-                        DEFAULT_RTOL)
-        target = found.target
-        length = jnp.sqrt(jnp.sum(target[:2] ** 2))
-        twist0, contact, normal, incidence, speed = scale_unit_tap(found.unit, length,
-                                                                   jnp.arctan2(target[1], target[0]), pose[2])
-        ok = (found.direct | found.subgoal.found) & (found.unit.status == RESULTS.converged)
-        failed = jnp.where(found.failed_solve, RESULTS.not_converged, RESULTS.unreachable)
-        return masked_tap(valid, done, ok, failed, twist0, contact, normal, incidence, speed,
-                          jnp.where(found.direct, 1, 2), target)
+    dtype = jnp.result_type(float)
+    return ExactTwoTapPlanner(body, surface, device, contact_model, tab, jnp.asarray(tol, dtype),
+                              jnp.asarray(float(cone_margin), dtype), away, candidates)
 
-    return jax.jit(plan)
+
+@pytree_dataclass(static=("away", "candidates"))
+class ExactTwoTapPlanner:
+    """The exact two-tap planner (section 7.2.1; made by :func:`make_planner`): ``plan(pose,
+    goal, tolerance=None) -> Tap``.  A pytree like
+    :class:`~tapjax.planning.error_planners.ErrorPlanner`: its numbers (the tolerance,
+    the cone margin, the physics) are leaves of one compiled program, so a new
+    tolerance, or a planner made for other physical values, does not recompile."""
+
+    body: object
+    surface: object
+    device: object
+    contact_model: object
+    table: object
+    tolerance: jax.Array
+    cone_margin: jax.Array
+    away: bool = False
+    candidates: int = 48
+
+    def __call__(self, pose, goal, tolerance=None):
+        pose, goal = check_pose(pose, "pose"), check_pose(goal, "goal")
+        tol = self.tolerance if tolerance is None else jnp.asarray(tolerance, pose.dtype)
+        if tol.shape != (2,):
+            raise ValueError(f"tolerance must be (position [m], angle [rad]), got shape {tol.shape}")
+        return _plan_exact(self, pose, goal, tol)
+
+
+@jax.jit
+def _plan_exact(P, pose, goal, tol):
+    disp = goal - pose
+    disp = disp.at[2].set(wrap_angle(disp[2]))
+    valid = jnp.all(jnp.isfinite(pose)) & jnp.all(jnp.isfinite(goal)) & jnp.all(jnp.isfinite(tol)) & jnp.all(tol > 0)
+    disp = jnp.where(valid, disp, 0.0)
+    tol = jnp.where(valid, tol, 1.0)
+    done = (jnp.sqrt(jnp.sum(disp[:2] ** 2)) <= tol[0]) & (jnp.abs(disp[2]) <= tol[1])
+    found = _search(P.body, P.surface, P.device, P.contact_model, disp, P.table, P.away, P.cone_margin,
+                    P.candidates, 1e-10, 40, DEFAULT_RTOL)
+    target = found.target
+    length = jnp.sqrt(jnp.sum(target[:2] ** 2))
+    twist0, contact, normal, incidence, speed = scale_unit_tap(found.unit, length, jnp.arctan2(target[1], target[0]),
+                                                               pose[2])
+    ok = (found.direct | found.subgoal.found) & (found.unit.status == RESULTS.converged)
+    failed = jnp.where(found.failed_solve, RESULTS.not_converged, RESULTS.unreachable)
+    return masked_tap(valid, done, ok, failed, twist0, contact, normal, incidence, speed,
+                      jnp.where(found.direct, 1, 2), target)
 
 
 def planner(kind, body=None, surface=None, device=None, contact_model=None, **options):
-    """A tap planner: a jitted ``plan(pose, goal) -> Tap`` (world-frame ``(x, y, theta)``
+    """A tap planner: a callable pytree ``plan(pose, goal, tolerance=None) -> Tap`` (world-frame ``(x, y, theta)``
     poses [m, m, rad]; see :func:`tapjax.make_planner` for the kinds and ``options``).
 
     Each of ``body``, ``surface``, ``device``, ``contact_model`` left out is taken from the
