@@ -11,6 +11,16 @@ taps), and ``tapjax.simulate_positioning`` in closed loop with striker and world
 construction, compilation (a 2-run batch) and ``--runs`` runs warm, in the world of
 ``experiments/positioning_monte_carlo.py``.
 
+``--total KIND`` measures the issue's figure "1,000 closed-loop runs of a disk planner
+in <= 60 s, compilation included" in this fresh process: the table, the planner, the
+compilation and the ``--runs`` runs (default 1,000) of
+``tapjax.simulate_positioning_batch`` (refilled lanes, ``--lanes``), timed from
+nothing; then, in the same run, the baseline ``jax.vmap`` of
+``tapjax.simulate_positioning`` (a ``lax.scan`` over ``max_taps``) on the same runs --
+its time and the ratio, and whether the two give identical runs (they must: each run
+makes the same taps with the same keys).  The world is the experiment's, camera
+included.
+
 Timings on a shared 2-core machine are inflated by whatever else runs there.
 """
 
@@ -41,7 +51,11 @@ def main():
     p.add_argument("--runs", type=int, default=500)
     p.add_argument("--quick", action="store_true")
     p.add_argument("--kind", action="append", default=None)
+    p.add_argument("--total", default=None, help="a planner kind: 1,000 runs timed from nothing")
+    p.add_argument("--lanes", type=int, default=128)
     a = p.parse_args()
+    if a.total:
+        return total(a.total, 40 if a.quick else (a.runs if a.runs != 500 else 1000), a.lanes)
     if a.kind:
         return closed_loop(a.kind, 20 if a.quick else a.runs)
     n, runs = (50, 20) if a.quick else (a.n, a.runs)
@@ -118,6 +132,60 @@ def closed_loop(kinds, runs):
         print(f"{kind}: planner {t_make:.1f} s, compile+2 runs {t_compile:.1f} s, {runs} runs warm {dt:.1f} s; "
               f"success {np.mean(np.asarray(q.success)):.1%}, taps median {np.median(taps):.0f} p90 "
               f"{np.percentile(taps, 90):.0f} worst {taps.max()}, mean replans {np.mean(np.asarray(q.replans)):.2f}")
+
+
+def total(kind, runs, lanes):
+    t00 = time.perf_counter()
+    from tapjax.experiments import positioning_monte_carlo as mc
+
+    s = tj.thesis_setup()
+    table = tj.axisymmetric_table(s.body, s.surface)
+    jax.block_until_ready(table.values)
+    t_table = time.perf_counter() - t00
+    dev = s.device.replace(**mc.WORLD)
+    noise = tj.PositioningNoise(**mc.NOISE, **mc.VISION)
+    psd = (mc.NOISE["mu"] * 0.17, mc.NOISE["torque_scale"] * 3.64, mc.NOISE["e"])
+    t0 = time.perf_counter()
+    extra = dict(device=dev, parameter_sd=psd) if kind == "expected-distance" else {}
+    plan = tj.planner(kind, table=table, **extra)
+    t_make = time.perf_counter() - t0
+    rng = np.random.default_rng(0)
+    start = jnp.asarray(np.column_stack([rng.uniform(-0.1, 0.1, (runs, 2)), rng.uniform(-3, 3, runs)]))
+    ang = rng.uniform(-np.pi, np.pi, runs)
+    goal = start + jnp.asarray(np.column_stack([mc.TASK[0] * np.cos(ang), mc.TASK[0] * np.sin(ang),
+                                                np.full(runs, mc.TASK[1])]))
+    keys = jax.random.split(jax.random.PRNGKey(0), runs)
+    kw = dict(contact_model=s.contact_model, noise=noise, max_taps=mc.MAX_TAPS, tolerance=mc.TOL)
+    batch = jax.jit(lambda P, st, g, k: tj.simulate_positioning_batch(P, s.body, s.surface, dev, st, g, k,
+                                                                      lanes=lanes, **kw))
+    t0 = time.perf_counter()
+    compiled = batch.lower(plan, start, goal, keys).compile()
+    t_compile = time.perf_counter() - t0
+    q, t_run = _timed(compiled, plan, start, goal, keys)
+    t_total = time.perf_counter() - t00
+    _, t_warm = _timed(compiled, plan, start, goal + 1e-6, keys)
+    taps = np.asarray(q.taps)
+    ok = np.asarray(q.success)
+    print(f"{kind}, {runs} closed-loop runs (world of experiments/positioning_monte_carlo.py with the camera; at most "
+          f"{mc.MAX_TAPS} taps): success {ok.mean():.1%}, taps median {np.median(taps[ok]):.0f} p90 "
+          f"{np.percentile(taps[ok], 90):.0f} worst {taps[ok].max()}, total taps {taps.sum()}")
+    print(f"  simulate_positioning_batch (lanes {lanes}): TOTAL {t_total:.1f} s from nothing = table {t_table:.1f} s "
+          f"+ planner {t_make:.1f} s + compile {t_compile:.1f} s + run {t_run:.1f} s (warm rerun {t_warm:.1f} s, "
+          f"{runs / t_warm:,.0f} runs/s)")
+    base = jax.jit(jax.vmap(lambda P, st, g, k: tj.simulate_positioning(P, s.body, s.surface, dev, st, g, k, **kw),
+                            (None, 0, 0, 0)))
+    t0 = time.perf_counter()
+    compiled_b = base.lower(plan, start, goal, keys).compile()
+    t_compile_b = time.perf_counter() - t0
+    r, t_run_b = _timed(compiled_b, plan, start, goal, keys)
+    same = all(np.array_equal(np.asarray(getattr(q, f)), np.asarray(getattr(r, f)), equal_nan=True)
+               for f in ("poses", "speeds", "planned", "final_pose") ) and all(
+        np.array_equal(np.asarray(getattr(q, f)), np.asarray(getattr(r, f)))
+        for f in ("taps", "success", "status", "taps_left", "replans", "observed_done"))
+    t_total_b = t_table + t_make + t_compile_b + t_run_b
+    print(f"  baseline vmap(simulate_positioning): total {t_total_b:.1f} s = table + planner + compile "
+          f"{t_compile_b:.1f} s + run {t_run_b:.1f} s; batch / baseline: total {t_total_b / t_total:.2f}x faster, "
+          f"run {t_run_b / t_run:.2f}x; identical runs: {same}")
 
 
 if __name__ == "__main__":

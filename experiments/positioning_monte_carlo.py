@@ -1,7 +1,11 @@
 """Closed-loop positioning of the aluminium disk, Monte Carlo -- thesis sections 7.1-7.2
 (exact two-tap, conservative two-tap, multi-tap plans), section 7.3.1 (the striker's
 position rounded to 10 mm / 5 deg and 15 mm / 10 deg) and the expected-distance planner
-(beyond the thesis), in a perturbed world (:func:`tapjax.simulate_positioning`).
+(beyond the thesis), in a perturbed world (:func:`tapjax.simulate_positioning_batch`: the
+closed loop of :func:`tapjax.simulate_positioning`, runs refilled into 128 lanes).  The
+full run also tries a harder task (10 mm with 25 deg) with every planner, and positions
+the wooden square of Ch. 6 in the same simulator (:func:`tapjax.staircase_planner`;
+the thesis never did).
 
 Set-up (thesis sections 5.2.5, 6.4, 7.1.1; :func:`tapjax.thesis_setup`): aluminium disk
 48 mm, 245.5 g on formica, mu 0.17, torque scale 3.64; the rod tapper 113.8 g, e 0.86,
@@ -50,8 +54,11 @@ NAME = "positioning-monte-carlo"
 THESIS = "Sec. 7.1-7.2 (Figs. 7.3-7.14), Sec. 7.3.1 (Fig. 7.15): positioning experiments, simulated"
 
 TASK = (0.010, math.radians(10.0))
+HARD_ROTATION = math.radians(25.0)  # a harder task (full run only): 10 mm with 25 deg
 TOL = (1e-3, math.radians(1.0))
 MAX_TAPS = 12
+SQUARE_RUNS = 100  # the square's rows (full run): each tap solves the square's slide
+LANES = 128  # simulate_positioning_batch: runs in flight at once (refilled lanes)
 WORLD = dict(placement_sd=0.5e-3, angle_sd=math.radians(0.5), speed_sd=0.025)
 NOISE = dict(mu=0.03, torque_scale=0.10, e=0.02)
 VISION = dict(vision_position=0.25e-3, vision_angle=math.radians(0.25))
@@ -72,7 +79,8 @@ def _stats(runs, max_taps):
     rep = np.asarray(runs.replans)
     pct = lambda q: float(np.percentile(reached, q)) if reached.size else float("nan")  # noqa: E731
     return dict(n=int(ok.size), success=float(ok.mean()), within10=float(np.mean(ok & (taps <= 10))),
-                median=pct(50), p90=pct(90), worst=int(reached.max()) if reached.size else -1,
+                median=pct(50), mean=float(reached.mean()) if reached.size else float("nan"), p90=pct(90),
+                worst=int(reached.max()) if reached.size else -1,
                 replans_mean=float(rep.mean()), no_replan=float(np.mean(rep == 0)),
                 seen_done=float(np.mean(np.asarray(runs.observed_done))),
                 status=np.bincount(np.asarray(runs.status), minlength=8).tolist())
@@ -106,8 +114,8 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
     start, goal = jnp.asarray(start), jnp.asarray(goal)
 
     lines = [f"{NAME} ({THESIS}); {n} runs per row, at most {MAX_TAPS} taps; task 10 mm with 10 deg, tolerance "
-             "1 mm / 1 deg", f"world: striker placement 0.5 mm, angle 0.5 deg, speed 2.5 %; mu 3 %, torque scale "
-             f"10 %, e 0.02 (sd per tap: Tables 6.8-6.9); 'vision' adds the camera 0.25 mm / 0.25 deg",
+             "1 mm / 1 deg", "world: striker placement 0.5 mm, angle 0.5 deg, speed 2.5 %; mu 3 %, torque scale "
+             "10 %, e 0.02 (sd per tap: Tables 6.8-6.9); 'vision' adds the camera 0.25 mm / 0.25 deg",
              f"table build {t_table:.1f} s"]
     kinds = ("multi-tap",) if quick else tj.PLANNER_KINDS  # quick: one compiled closed loop (the tests)
     if only is not None:
@@ -125,14 +133,13 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
 
     @jax.jit
     def sim(plan, dev, nz, st, g, k):  # every planner is a pytree: one program per kind
-        return jax.vmap(lambda a, b, c: tj.simulate_positioning(plan, body, surf, dev, a, b, c, contact_model=model,
-                                                                noise=nz, max_taps=MAX_TAPS, tolerance=TOL))(st, g, k)
-
-    def sim_for(plan):
-        return lambda *a: sim(plan, *a)
+        return tj.simulate_positioning_batch(plan, body, surf, dev, st, g, k, contact_model=model, noise=nz,
+                                             max_taps=MAX_TAPS, tolerance=TOL, lanes=LANES)
 
     rows, results, csv_rows = [], {}, []
     keys = jax.random.split(jax.random.PRNGKey(1), n)
+    ang_hard = np.column_stack([TASK[0] * np.cos(ang), TASK[0] * np.sin(ang), np.full(n, HARD_ROTATION)])
+    goal_hard = start + jnp.asarray(ang_hard)
     configs = [(k, k, world_dev, noise) for k in ("multi-tap", "expected-distance", "exact-two-tap",
                                                   "conservative-two-tap") if k in kinds]
     configs += [] if quick else [("round 10 mm / 5 deg", "exact-two-tap", world_dev.replace(resolution=(0.010, math.radians(5.0))),
@@ -141,49 +148,62 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
                  noise)]
     configs += [(f"{k} + vision", k, world_dev, noise_vision) for k in ("exact-two-tap", "multi-tap",
                                                                          "expected-distance") if k in kinds]
+    configs += [] if quick else [(f"{k} @ 25 deg", k, world_dev, noise) for k in tj.PLANNER_KINDS]
     if only is not None:
         configs = [c for c in configs if c[0] in only]
     sims = {}
     for label, kind, dev, nz in configs:
+        g_cfg = goal_hard if " @ " in label else goal
         if kind not in sims:
-            sims[kind] = sim_for(planners[kind])
             t0 = time.perf_counter()
-            jax.block_until_ready(sims[kind](dev, nz, start[:2], goal[:2], keys[:2]))
+            sims[kind] = sim.lower(planners[kind], dev, nz, start, goal, keys).compile()
             timing[kind]["compile"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        r = jax.block_until_ready(sims[kind](dev, nz, start, goal, keys))
+        r = jax.block_until_ready(sims[kind](planners[kind], dev, nz, start, g_cfg, keys))
         dt = time.perf_counter() - t0
         st = _stats(r, MAX_TAPS)
         st["seconds"] = dt
         results[label] = (r, st)
         base = label.split(" + ")[0]
+        says = "(10 mm with 25 deg: not in the thesis)" if " @ " in label else THESIS_SAYS.get(
+            base, THESIS_SAYS.get(label, ""))
         rows.append(f"  {label:28s} {100 * st['success']:6.1f} % {100 * st['within10']:6.1f} %  "
-                    f"{st['median']:4.0f} {st['p90']:4.0f} {st['worst']:5d}   {st['replans_mean']:5.2f} "
+                    f"{st['median']:4.0f} {st['mean']:5.2f} {st['p90']:4.0f} {st['worst']:5d}   "
+                    f"{st['replans_mean']:5.2f} "
                     f"{100 * st['no_replan']:5.0f} %  {100 * st['seen_done']:5.1f} %  {dt:6.1f} s   | "
-                    f"{THESIS_SAYS.get(base, THESIS_SAYS.get(label, ''))}")
-        csv_rows.append([label, kind, st["n"], st["success"], st["within10"], st["median"], st["p90"], st["worst"],
+                    f"{says}")
+        csv_rows.append([label, kind, st["n"], st["success"], st["within10"], st["median"], st["mean"], st["p90"],
+                         st["worst"],
                          st["replans_mean"], st["no_replan"], st["seen_done"], dt])
         np.savez(out / f"runs_{_slug(label)}.npz", **{f: np.asarray(getattr(r, f)) for f in
                                                     ("poses", "taps", "success", "replans", "status", "planned")})
         if progress is not None:
             progress(rows[-1] + f"   (compile {timing[kind].get('compile', 0.0):.1f} s)")
-    lines.append("  planner / world              success <=10 taps  med  p90 worst  replans none   camera "
+    lines.append("  planner / world              success <=10 taps  med  mean  p90 worst  replans none   camera "
                  "done   warm    | thesis")
     lines += rows
-    lines.append("  (the 'warm' seconds of a planner's first row include compiling its closed loop for this batch "
-                 "size; its later rows reuse that program)")
+    lines.append("  (the 'warm' seconds exclude compilation: each planner's closed loop is compiled once for the "
+                 "batch, its time below)")
     for kind in kinds:
         tm = timing[kind]
         lines.append(f"  {kind}: planner made in {tm['make']:.1f} s, closed loop compiled in "
-                     f"{tm.get('compile', float('nan')):.1f} s (2 runs)")
+                     f"{tm.get('compile', float('nan')):.1f} s ({n} runs, {LANES} lanes)")
     if not quick and only is None:
         ed, mt = results["expected-distance"][1], results["multi-tap"][1]
         ex, co = results["exact-two-tap"][1], results["conservative-two-tap"][1]
         lines.append(f"expected-distance vs thesis planners: median taps {ed['median']:.0f} vs {ex['median']:.0f} "
                      f"(exact) {co['median']:.0f} (conservative) {mt['median']:.0f} (multi-tap); p90 {ed['p90']:.0f} "
-                     f"vs {ex['p90']:.0f} / {co['p90']:.0f} / {mt['p90']:.0f}")
+                     f"vs {ex['p90']:.0f} / {co['p90']:.0f} / {mt['p90']:.0f}; mean {ed['mean']:.2f} vs "
+                     f"{ex['mean']:.2f} / {co['mean']:.2f} / {mt['mean']:.2f}")
+        h = {k: results[f"{k} @ 25 deg"][1] for k in tj.PLANNER_KINDS}
+        lines.append("harder task (10 mm with 25 deg, about 3.5 one-tap rotations; same world), median / mean / p90 "
+                     "taps and success: " + "; ".join(f"{k} {v['median']:.0f} / {v['mean']:.2f} / {v['p90']:.0f}, "
+                                                     f"{100 * v['success']:.1f} %" for k, v in h.items()))
+    if not quick and only is None:
+        lines += _square_rows(tj, jax, jnp, out, progress)
     files = [write_csv(out / "summary.csv", ["config", "planner", "runs", "success", "success_within_10", "median_taps",
-                                             "p90_taps", "worst_taps", "mean_replans", "no_replan", "camera_done",
+                                             "mean_taps", "p90_taps", "worst_taps", "mean_replans", "no_replan",
+                                             "camera_done",
                                              "seconds_warm"], csv_rows) or str(out / "summary.csv")]
     try:
         files += _figures(out, results, planners, start, goal, quick)
@@ -191,6 +211,45 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
         lines.append(f"figures failed: {type(err).__name__}: {err}")
     return {"name": NAME, "thesis": THESIS, "lines": lines, "files": files,
             "stats": {k: v[1] for k, v in results.items()}}
+
+
+def _square_rows(tj, jax, jnp, out, progress, n=SQUARE_RUNS):
+    """Beyond the thesis: the wooden square of Ch. 6 positioned in the same simulator (its
+    exact mechanics in the world), planned by tapjax.staircase_planner (staircase taps of
+    section 4.2.1 over 5 directions x 4 faces; each tap solved on the square itself)."""
+    from tapjax.experiments._common import write_csv
+
+    sq, surf = tj.rectangle(0.0762, 0.0762, 0.2051), tj.Surface(0.21, torque_scale=2.17)  # Table 6.1
+    ball, model = tj.Striker.sphere(0.0293, 0.0127), tj.ContactModel(0.2, 0.76)  # wrecking ball, Table 6.14
+    plan = tj.staircase_planner(sq, surf, tj.Device(ball, 0.02, 10.0), model)
+    rng = np.random.default_rng(2)
+    start = np.column_stack([rng.uniform(-0.1, 0.1, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
+    ang = rng.uniform(-np.pi, np.pi, n)
+    goal = start + np.column_stack([TASK[0] * np.cos(ang), TASK[0] * np.sin(ang), np.full(n, TASK[1])])
+    keys = jax.random.split(jax.random.PRNGKey(4), n)
+    sim = jax.jit(lambda d, nz: tj.simulate_positioning_batch(plan, sq, surf, d, jnp.asarray(start), jnp.asarray(goal),
+                                                              keys, contact_model=model, noise=nz, max_taps=MAX_TAPS,
+                                                              lanes=32))
+    perfect = tj.Device(ball, 0.02, 10.0, tip_radius=0.0127)
+    worlds = [("error-free device", perfect, tj.PositioningNoise()),
+              ("device errors", perfect.replace(**WORLD), tj.PositioningNoise()),
+              ("device + world", perfect.replace(**WORLD), tj.PositioningNoise(**NOISE))]
+    lines = [f"the square (76.2 mm, 205.1 g, mu 0.21, torque scale 2.17; wrecking ball, e 0.76, mu_r 0.2; beyond "
+             f"the thesis), {n} runs per row, same task and tolerance, staircase planner (speed limits not imposed):"]
+    rows = []
+    for label, dev, nz in worlds:
+        t0 = time.perf_counter()
+        r = jax.block_until_ready(sim(dev, nz))
+        st = _stats(r, MAX_TAPS)
+        lines.append(f"  square, {label:20s} success {100 * st['success']:5.1f} %  taps median {st['median']:.0f} "
+                     f"mean {st['mean']:.2f} p90 {st['p90']:.0f} worst {st['worst']}  ({time.perf_counter() - t0:.1f} s"
+                     f"{' with compilation' if not rows else ''})")
+        rows.append([label, st["n"], st["success"], st["median"], st["mean"], st["p90"], st["worst"]])
+        if progress is not None:
+            progress(lines[-1])
+    write_csv(out / "square.csv", ["world", "runs", "success", "median_taps", "mean_taps", "p90_taps", "worst_taps"],
+              rows)
+    return lines
 
 
 def _slug(label):
@@ -219,7 +278,7 @@ def _figures(out, results, planners, start, goal, quick):
 
     files = []
     for label, (r, st) in results.items():
-        if " + " in label:
+        if " + " in label or " @ " in label:
             continue
         # a typical run: the median number of taps among the successes
         taps = np.asarray(r.taps)
@@ -279,10 +338,12 @@ def _figures(out, results, planners, start, goal, quick):
     fig.savefig(out / "cones.png", dpi=90)
     plt.close(fig)
     files.append(str(out / "cones.png"))
+    if "conservative-two-tap" in planners:
+        files.append(_fig_7_6(out, planners["conservative-two-tap"], plt))
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     bins = np.arange(0, MAX_TAPS + 2) - 0.5
     for label, (r, st) in results.items():
-        if " + " in label:
+        if " + " in label or " @ " in label:
             continue
         t = np.asarray(r.taps)[np.asarray(r.success)]
         ax.hist(t, bins=bins, histtype="step", label=label)
@@ -293,6 +354,51 @@ def _figures(out, results, planners, start, goal, quick):
     plt.close(fig)
     files.append(str(out / "taps_histogram.png"))
     return files
+
+
+def _fig_7_6(out, plan, plt):
+    """Fig. 7.6: the task's feasible subgoals (the cone at the start intersected with the
+    goal's backprojection, configuration space along the start-goal line), the centres
+    whose Eq. 7.2 error segment stays inside, and the planner's first tap with its
+    segment."""
+    import jax.numpy as jnp
+
+    def conservative_interval(c, e, D, A, x1):
+        """The first-tap rotations whose segment theta1 (1 +- e) lies in both cones
+        (the closed form of tapjax/planning/error_planners.py, A >= 0)."""
+        L1, L2 = np.abs(x1), np.abs(D - x1)
+        return np.maximum(0.0, (A - c * L2) / (1.0 - e)), np.minimum(c * L1, A + c * L2) / (1.0 + e)
+
+    D, A = TASK
+    c, e = float(plan.cone.c), float(plan.rotation_error)
+    x1 = np.linspace(-0.008, D + 0.008, 600)
+    lo0, hi0 = (np.asarray(v) for v in conservative_interval(c, 0.0, D, A, x1))
+    lo, hi = (np.asarray(v) for v in conservative_interval(c, e, D, A, x1))
+    tap = plan(jnp.zeros(3), jnp.array([D, 0.0, A]))
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    ok0, ok = lo0 <= hi0, lo <= hi
+    ax.fill_between(1e3 * x1, np.degrees(np.where(ok0, lo0, np.nan)), np.degrees(np.where(ok0, hi0, np.nan)),
+                    color="0.85", label="feasible subgoals (two exact taps)")
+    ax.fill_between(1e3 * x1, np.degrees(np.where(ok, lo, np.nan)), np.degrees(np.where(ok, hi, np.nan)),
+                    color="0.6", label=f"segment centres safe under Eq. 7.2 (e = {e:g})")
+    xs = 1e3 * np.array([x1[0], 0.0, D, x1[-1]])
+    ax.plot(xs, np.degrees(c * np.abs(xs) / 1e3), "k--", lw=0.8, label="cone at the start")
+    ax.plot(xs, math.degrees(A) - np.degrees(c * np.abs(1e3 * D - xs) / 1e3), "k:", lw=0.8,
+            label="backprojection of the goal")
+    t = np.asarray(tap.target)
+    if np.all(np.isfinite(t)):
+        ax.plot([1e3 * t[0]] * 2, np.degrees([t[2] * (1 - e), t[2] * (1 + e)]), "r-", lw=3,
+                label="first tap's error segment")
+        ax.plot(1e3 * t[0], math.degrees(t[2]), "ro")
+    ax.plot([0, 1e3 * D], [0, math.degrees(A)], "ks")
+    ax.set(xlim=(1e3 * x1[0], 1e3 * x1[-1]), ylim=(-2, math.degrees(A) + 8), xlabel="x along start-goal (mm)",
+           ylabel="th (deg)", title="conservative two-tap: subgoals and error segment (Fig. 7.6)")
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    name = out / "fig_7_6_conservative_segment.png"
+    fig.savefig(name, dpi=90)
+    plt.close(fig)
+    return str(name)
 
 
 if __name__ == "__main__":

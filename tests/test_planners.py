@@ -237,11 +237,68 @@ def test_unreachable_goal_tolerance_traced_and_closed_loop(plans):
     n = 8
     keys = jax.random.split(jax.random.PRNGKey(0), n)
     noise = tj.PositioningNoise(mu=0.03, torque_scale=0.1, e=0.02)
-    sim = jax.jit(jax.vmap(lambda k: tj.simulate_positioning(plan, BODY, SURF, WORLD_DEV, jnp.zeros(3), GOAL, k,
-                                                             contact_model=MODEL, noise=noise, max_taps=10)))
-    runs = sim(keys)
-    err = np.asarray(GOAL) - np.asarray(runs.final_pose)
+    # the thesis's task, and (runs 2 and 5) goals one direct tap away and already reached:
+    # runs of different lengths, so that the batch below refills lanes at different passes
+    goals = np.tile(np.asarray(GOAL), (n, 1))
+    goals[2] = [0.02, 0.0, 0.5 * float(GOAL[2]) * 0.2]
+    goals[5] = [0.0003, 0.0, 0.2 * DEG]
+    goals = jnp.asarray(goals)
+    sim = jax.jit(jax.vmap(lambda g, k: tj.simulate_positioning(plan, BODY, SURF, WORLD_DEV, jnp.zeros(3), g, k,
+                                                                contact_model=MODEL, noise=noise, max_taps=10)))
+    runs = sim(goals, keys)
+    # the batch with refilled lanes (3 lanes for 8 runs) makes exactly the same runs
+    batch = jax.jit(lambda g, k: tj.simulate_positioning_batch(plan, BODY, SURF, WORLD_DEV, jnp.zeros((n, 3)), g, k,
+                                                               contact_model=MODEL, noise=noise, max_taps=10,
+                                                               lanes=3))(goals, keys)
+    for name in ("poses", "speeds", "planned", "final_pose", "error"):
+        np.testing.assert_array_equal(np.asarray(getattr(batch, name)), np.asarray(getattr(runs, name)), err_msg=name)
+    for name in ("taps", "success", "status", "taps_left", "replans", "observed_done"):
+        np.testing.assert_array_equal(np.asarray(getattr(batch, name)), np.asarray(getattr(runs, name)), err_msg=name)
+    assert int(runs.taps[5]) == 0 and int(runs.taps[2]) >= 1 and int(runs.taps[0]) >= 2
+    err = np.asarray(goals) - np.asarray(runs.final_pose)
     within = (np.hypot(err[:, 0], err[:, 1]) <= 1e-3) & (np.abs(err[:, 2]) <= DEG)
     np.testing.assert_array_equal(np.asarray(runs.success), within)  # success is the simulator's pose
     assert np.all(np.asarray(runs.replans) <= np.maximum(np.asarray(runs.taps) - 1, 0))
     assert np.mean(within) >= 0.75
+
+
+def test_contact_parameter_round_trip():
+    """boundary_contact(contact_parameter(p, n)) gives back the contact of every outline
+    (the closed-loop simulator's striker is placed from it)."""
+    rng = np.random.default_rng(5)
+    for body in (tj.rectangle(0.0762, 0.0762, 0.2051), tj.disk(0.048, 0.2455), tj.ellipse(0.05, 0.03, 0.3)):
+        s = rng.uniform(0.0, 3.99, 12) if isinstance(body, tj.Polygon) else rng.uniform(-np.pi, np.pi, 12)
+        p, n = body.boundary_contact(jnp.asarray(s))
+        p2, n2 = body.boundary_contact(body.contact_parameter(p, n))
+        np.testing.assert_allclose(np.asarray(p2), np.asarray(p), atol=1e-12)
+        np.testing.assert_allclose(np.asarray(n2), np.asarray(n), atol=1e-12)
+
+
+@pytest.mark.slow
+def test_square_staircase_planner_lands_and_positions():
+    """The square's planner (staircase taps, each solved on the square itself): its first
+    tap, executed by the simulator's strike and slide, lands on the planned displacement;
+    in the closed-loop simulator (the square's exact mechanics) with an error-free device
+    every run reaches 1 mm / 1 deg, and success is the simulated pose's."""
+    sq, surf = tj.rectangle(0.0762, 0.0762, 0.2051), tj.Surface(0.21, torque_scale=2.17)
+    ball, model = tj.Striker.sphere(0.0293, 0.0127), tj.ContactModel(0.2, 0.76)
+    dev = tj.Device(ball, 0.02, 10.0, tip_radius=0.0127)
+    plan = tj.staircase_planner(sq, surf, dev, model)
+    n = 3
+    rng = np.random.default_rng(3)
+    starts = np.column_stack([rng.uniform(-0.1, 0.1, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
+    ang = rng.uniform(-np.pi, np.pi, n)
+    goals = starts + np.column_stack([0.01 * np.cos(ang), 0.01 * np.sin(ang), np.full(n, 10 * DEG)])
+    runs = jax.jit(lambda s, g, k: tj.simulate_positioning_batch(plan, sq, surf, dev, s, g, k, contact_model=model,
+                                                                 max_taps=6, lanes=2))(
+        jnp.asarray(starts), jnp.asarray(goals), jax.random.split(jax.random.PRNGKey(0), n))
+    # an error-free device executes the planned strike exactly (offset_tap with no
+    # deviation: strike and slide of the square), so each first tap lands on its plan
+    moved = np.asarray(runs.poses[:, 1] - runs.poses[:, 0])
+    np.testing.assert_allclose(moved, np.asarray(runs.planned[:, 0]), atol=1e-6)
+    assert np.all(np.isin(np.asarray(runs.taps_left[:, 0]), (1, 2)))
+    err = goals - np.asarray(runs.final_pose)
+    err[:, 2] = np.angle(np.exp(1j * err[:, 2]))
+    within = (np.hypot(err[:, 0], err[:, 1]) <= 1e-3) & (np.abs(err[:, 2]) <= DEG)
+    np.testing.assert_array_equal(np.asarray(runs.success), within)
+    assert np.all(within) and np.all(np.asarray(runs.taps) <= 4), np.asarray(runs.taps)

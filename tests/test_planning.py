@@ -342,6 +342,19 @@ def test_simulate_positioning_input_errors(plan):
         tj.simulate_positioning(plan, BODY, SURF, DEV, jnp.zeros(2), args[4], args[5], contact_model=MODEL)
     with pytest.raises(ValueError, match="mu"):
         tj.PositioningNoise(mu=-0.1)
+    keys = jax.random.split(jax.random.PRNGKey(0), 4)
+    batch = lambda st, g, k, **kw: tj.simulate_positioning_batch(plan, BODY, SURF, DEV, st, g, k,  # noqa: E731
+                                                                 contact_model=MODEL, **kw)
+    with pytest.raises(ValueError, match="starts"):
+        batch(jnp.zeros(3), args[4], keys)
+    with pytest.raises(ValueError, match="goals"):
+        batch(jnp.zeros((4, 3)), jnp.zeros((3, 3)), keys)
+    with pytest.raises(ValueError, match="keys"):
+        batch(jnp.zeros((4, 3)), args[4], keys[:3])
+    with pytest.raises(ValueError, match="lanes"):
+        batch(jnp.zeros((4, 3)), args[4], keys, lanes=0)
+    with pytest.raises(ValueError, match="starts"):
+        batch(jnp.full((4, 3), jnp.nan), args[4], keys)
 
 
 @pytest.mark.slow

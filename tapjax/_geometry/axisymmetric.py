@@ -108,6 +108,11 @@ class _Axisymmetric(SmoothBoundary, Body):
     def boundary_parameter(self, angle):
         return angle
 
+    def contact_parameter(self, point, normal):
+        """The polar angle of ``point`` (the circle's parameter)."""
+        point = jnp.asarray(point, jnp.result_type(float))
+        return jnp.arctan2(point[..., 1], point[..., 0])
+
 
 class _OneRadius(_Axisymmetric):
     """Validation and geometry of the bodies described by ``radius`` and ``mass``."""

@@ -93,6 +93,13 @@ class Body:
         self.require_boundary()
         raise NotImplementedError
 
+    def contact_parameter(self, point, normal):
+        """The boundary parameter ``s`` of the contact ``point`` with inward unit ``normal``
+        (body frame): ``boundary_contact(s)`` gives them back (for a point on the
+        boundary)."""
+        self.require_boundary()
+        raise NotImplementedError
+
     def moment_arm_range(self, direction, half_angle, allowed=None):
         """Range ``(lower, upper, feasible)`` [m] of the moment arm ``(r x d)_z`` over the
         boundary points ``r`` whose inward normal lies within ``half_angle`` of the unit
@@ -216,6 +223,11 @@ class SmoothBoundary:
 
     def _arm(self, s, direction):
         return cross2(self.boundary_contact(s)[0], direction)
+
+    def contact_parameter(self, point, normal):
+        """``boundary_parameter`` of the outward normal ``-normal``."""
+        normal = jnp.asarray(normal, jnp.result_type(float))
+        return self.boundary_parameter(jnp.arctan2(-normal[..., 1], -normal[..., 0]))
 
     def _window(self, direction, half_angle, allowed):
         direction = jnp.asarray(direction)

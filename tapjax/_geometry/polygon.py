@@ -205,6 +205,17 @@ class Polygon(Body):
         i = jnp.mod(i.astype(jnp.int32), n)
         return v[i] + t[..., None] * (w[i] - v[i]), normals[i]
 
+    def contact_parameter(self, point, normal):
+        """``i + t`` on the nearest edge ``i`` (``t`` in ``[0, 1]`` along it; at a vertex
+        the lower-numbered edge); ``normal`` is not needed."""
+        point = jnp.asarray(point, dtype=jnp.result_type(float))
+        v, w, _ = self._edges()
+        d = w - v
+        t = jnp.clip(jnp.sum((point[..., None, :] - v) * d, -1) / jnp.sum(d * d, -1), 0.0, 1.0)
+        dist = jnp.sum((point[..., None, :] - (v + t[..., None] * d)) ** 2, -1)
+        i = jnp.argmin(dist, axis=-1)
+        return i.astype(t.dtype) + jnp.take_along_axis(t, i[..., None], -1)[..., 0]
+
     def contact_normal(self, point):
         """The normal of the nearest edge (at a vertex, the lower-numbered of the two)."""
         point = jnp.asarray(point, dtype=jnp.result_type(float))

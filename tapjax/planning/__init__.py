@@ -15,7 +15,10 @@ staircase of one-direction taps (:func:`directional_cone`, :func:`staircase_dist
 body: solve, impact cone, strike; section 4.2) and :func:`make_planner` (``tapjax.planner``: a
 callable pytree ``plan(pose, goal, tolerance=None) -> Tap``, the tolerance traced; kind
 ``"exact-two-tap"``; :func:`planner` fills in the thesis's set-up, :func:`tapjax.thesis_setup`).  :func:`simulate_positioning` runs a planner in closed
-loop in a perturbed world (the positioning experiments of section 7.2, simulated).
+loop (:func:`simulate_positioning_batch`: a Monte-Carlo batch with refilled lanes) in a
+perturbed world (the positioning experiments of section 7.2, simulated);
+:func:`staircase_planner` plans a square or polygon on its equivalent disk with the
+staircase taps of section 4.2.1, for the same simulator.
 
 The sensitivity of a tap (section 7.3.2) -- :func:`tap_sensitivity` (the Jacobian
 of a tap's final pose with respect to the striker's offset, angle and speed and to the
@@ -41,7 +44,10 @@ from .planners import (
     make_planner as make_planner,
     planner as planner,
 )
-from .positioning import PositioningNoise as PositioningNoise, PositioningRun as PositioningRun, simulate_positioning as simulate_positioning
+from .staircase_planner import StaircasePlanner as StaircasePlanner, staircase_planner as staircase_planner
+from .positioning import (PositioningNoise as PositioningNoise, PositioningRun as PositioningRun,
+                          simulate_positioning as simulate_positioning,
+                          simulate_positioning_batch as simulate_positioning_batch)
 from .reachability import (
     REACH_REASONS as REACH_REASONS,
     Reachability as Reachability,
@@ -79,7 +85,8 @@ __all__ = ["tap_sensitivity", "TapSensitivity", "nominal_tap", "NominalTap", "of
            "pose_uncertainty", "PoseUncertainty", "central_impact_sensitivity", "ChainSensitivity", "thesis_units",
            "STRIKER_PARAMETERS", "PHYSICAL_PARAMETERS", "Tap", "make_planner", "planner", "PLANNER_KINDS", "PLANNED_KINDS",
            "REACH_REASONS", "Reachability", "Subgoal", "max_rotation_ratio", "one_tap_reachable", "two_tap_subgoal",
-           "PositioningNoise", "PositioningRun", "simulate_positioning", "ReachableCone", "reachable_cone",
+           "PositioningNoise", "PositioningRun", "simulate_positioning", "simulate_positioning_batch",
+           "ReachableCone", "reachable_cone",
            "two_tap_region", "local_two_tap_set", "GeneralReachability", "one_tap_reachable_general",
            "DirectionalCone", "StaircasePlan", "directional_cone", "spanning_distance", "staircase_distance",
-           "staircase_points", "staircase_two_tap"]
+           "staircase_points", "staircase_two_tap", "StaircasePlanner", "staircase_planner"]

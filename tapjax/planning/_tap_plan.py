@@ -8,8 +8,10 @@ import jax.numpy as jnp
 
 from .._core.pytree import pytree_dataclass
 from .._core.status import RESULTS
+from .._core.validation import check_pose
+from .reachability import wrap_angle
 
-__all__ = ["Tap", "THESIS_PARAMETER_SD", "resolve_table", "masked_tap"]
+__all__ = ["Tap", "THESIS_PARAMETER_SD", "resolve_table", "masked_tap", "plan_arguments", "goal_offset"]
 
 #: Default parameter spreads (standard deviations of ``mu``, ``torque_scale``, ``e``) of the
 #: expected-distance planner for the thesis's set-up: 3 % and 10 % of mu 0.17 and torque
@@ -92,3 +94,27 @@ def masked_tap(valid, done, ok, failed, twist0, contact, normal, incidence, spee
                jnp.where(planned, speed, jnp.where(done, 0.0, nan)), done, status.astype(jnp.int32),
                jnp.where(done, 0, jnp.where(planned, taps_left, -1)).astype(jnp.int32),
                jnp.where(planned, target, nan))
+
+
+def plan_arguments(planner, pose, goal, tolerance):
+    """A planner call's checked ``(pose, goal, tolerance)``: world poses of shape (3,),
+    the tolerance ``(position [m], angle [rad])`` given or the planner's own (concrete
+    bad shapes raise ``ValueError`` naming the argument)."""
+    pose, goal = check_pose(pose, "pose"), check_pose(goal, "goal")
+    tol = planner.tolerance if tolerance is None else jnp.asarray(tolerance, pose.dtype)
+    if tol.shape != (2,):
+        raise ValueError(f"tolerance must be (position [m], angle [rad]), got shape {tol.shape}")
+    return pose, goal, tol
+
+
+def goal_offset(pose, goal, tol):
+    """``(valid, disp, tol, done)`` of a plan (traced): the inputs are finite with a
+    positive tolerance; ``goal - pose`` with the rotation wrapped (zero where not valid);
+    the tolerance (ones where not valid); the pose is within it of the goal."""
+    disp = goal - pose
+    disp = disp.at[2].set(wrap_angle(disp[2]))
+    valid = jnp.all(jnp.isfinite(pose)) & jnp.all(jnp.isfinite(goal)) & jnp.all(jnp.isfinite(tol)) & jnp.all(tol > 0)
+    disp = jnp.where(valid, disp, 0.0)
+    tol = jnp.where(valid, tol, 1.0)
+    done = (jnp.sqrt(jnp.sum(disp[:2] ** 2)) <= tol[0]) & (jnp.abs(disp[2]) <= tol[1])
+    return valid, disp, tol, done

@@ -98,10 +98,9 @@ from jax.scipy.special import erf
 
 from .._core.pytree import pytree_dataclass
 from .._core.status import RESULTS
-from .._core.validation import check_pose
-from ._tap_plan import THESIS_PARAMETER_SD, masked_tap, resolve_table
+from ._tap_plan import THESIS_PARAMETER_SD, goal_offset, masked_tap, plan_arguments, resolve_table
 from .backprojection import ReachableCone, reachable_cone
-from .reachability import scale_unit_tap, wrap_angle
+from .reachability import scale_unit_tap
 from .sensitivity import nominal_tap
 
 __all__ = ["ErrorPlanner", "tap_covariance", "hit_probability", "multi_tap_cones",
@@ -223,11 +222,7 @@ class ErrorPlanner:
     away: bool = True
 
     def __call__(self, pose, goal, tolerance=None):
-        pose, goal = check_pose(pose, "pose"), check_pose(goal, "goal")
-        tol = self.tolerance if tolerance is None else jnp.asarray(tolerance, pose.dtype)
-        if tol.shape != (2,):
-            raise ValueError(f"tolerance must be (position [m], angle [rad]), got shape {tol.shape}")
-        return _plan(self, pose, goal, tol)
+        return _plan(self, *plan_arguments(self, pose, goal, tolerance))
 
     def cones(self, tolerance=None):
         """``(u, H)``: the multi-tap cone sequence (:func:`multi_tap_cones`) for plotting."""
@@ -408,15 +403,10 @@ _RULES = {"conservative-two-tap": _conservative, "multi-tap": _multi, "expected-
 
 @jax.jit
 def _plan(P, pose, goal, tol):
-    disp = goal - pose
-    disp = disp.at[2].set(wrap_angle(disp[2]))
-    valid = jnp.all(jnp.isfinite(pose)) & jnp.all(jnp.isfinite(goal)) & jnp.all(jnp.isfinite(tol)) & jnp.all(tol > 0)
-    disp = jnp.where(valid, disp, 0.0)
-    tol = jnp.where(valid, tol, 1.0)
+    valid, disp, tol, done = goal_offset(pose, goal, tol)
     D = jnp.sqrt(jnp.sum(disp[:2] ** 2))
     A = disp[2]
     phi = jnp.arctan2(disp[1], disp[0])
-    done = (D <= tol[0]) & (jnp.abs(A) <= tol[1])
     s, t, taps_left, found = _RULES[P.kind](P, D, A, tol)
     twist0, contact, normal, incidence, speed, ok, failed = _command(P, pose, phi, s, t)
     ok = ok & found

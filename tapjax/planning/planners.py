@@ -57,12 +57,11 @@ import numpy as np
 
 from .._core.pytree import pytree_dataclass
 from .._core.status import RESULTS
-from .._core.validation import check_pose
 from .._sliding.integrator import DEFAULT_RTOL
 from ..devices.device import thesis_setup
-from ._tap_plan import THESIS_PARAMETER_SD, Tap, masked_tap, resolve_table
+from ._tap_plan import THESIS_PARAMETER_SD, Tap, goal_offset, masked_tap, plan_arguments, resolve_table
 from .error_planners import make_error_planner
-from .reachability import _search, check_axisymmetric_planning, scale_unit_tap, wrap_angle
+from .reachability import _search, check_axisymmetric_planning, scale_unit_tap
 
 __all__ = ["Tap", "ExactTwoTapPlanner", "make_planner", "planner", "PLANNER_KINDS", "PLANNED_KINDS", "THESIS_PARAMETER_SD"]
 
@@ -133,21 +132,12 @@ class ExactTwoTapPlanner:
     candidates: int = 48
 
     def __call__(self, pose, goal, tolerance=None):
-        pose, goal = check_pose(pose, "pose"), check_pose(goal, "goal")
-        tol = self.tolerance if tolerance is None else jnp.asarray(tolerance, pose.dtype)
-        if tol.shape != (2,):
-            raise ValueError(f"tolerance must be (position [m], angle [rad]), got shape {tol.shape}")
-        return _plan_exact(self, pose, goal, tol)
+        return _plan_exact(self, *plan_arguments(self, pose, goal, tolerance))
 
 
 @jax.jit
 def _plan_exact(P, pose, goal, tol):
-    disp = goal - pose
-    disp = disp.at[2].set(wrap_angle(disp[2]))
-    valid = jnp.all(jnp.isfinite(pose)) & jnp.all(jnp.isfinite(goal)) & jnp.all(jnp.isfinite(tol)) & jnp.all(tol > 0)
-    disp = jnp.where(valid, disp, 0.0)
-    tol = jnp.where(valid, tol, 1.0)
-    done = (jnp.sqrt(jnp.sum(disp[:2] ** 2)) <= tol[0]) & (jnp.abs(disp[2]) <= tol[1])
+    valid, disp, tol, done = goal_offset(pose, goal, tol)
     found = _search(P.body, P.surface, P.device, P.contact_model, disp, P.table, P.away, P.cone_margin,
                     P.candidates, 1e-10, 40, DEFAULT_RTOL)
     target = found.target

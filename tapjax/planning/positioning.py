@@ -43,11 +43,15 @@ import jax.numpy as jnp
 from .._core.pytree import pytree_dataclass, set_fields
 from .._core.status import RESULTS
 from .._core.safe_math import perp, rotate
-from .._core.validation import check_pose, scalar
-from .reachability import check_axisymmetric_planning, wrap_angle
+from .._core.lanes import refill_lanes
+from .._core.validation import check_finite, check_pose, scalar
+from .._geometry.body import check_body
+from .._impact.contact_model import ContactModel
+from .._sliding.slide import check_surface
+from .reachability import wrap_angle
 from .sensitivity import NominalTap, offset_tap
 
-__all__ = ["PositioningNoise", "PositioningRun", "simulate_positioning"]
+__all__ = ["PositioningNoise", "PositioningRun", "simulate_positioning", "simulate_positioning_batch"]
 
 
 @pytree_dataclass
@@ -103,21 +107,16 @@ class PositioningRun:
     planned: jax.Array = None
 
 
-def simulate_positioning(plan, body, surface, device, start, goal, key, *, contact_model, max_taps: int = 10,
-                         noise=None, tolerance=(1e-3, math.radians(1.0))) -> PositioningRun:
-    """Position ``body`` from the world pose ``start`` to ``goal`` (``(x, y, theta)`` [m,
-    m, rad]) tap by tap with the planner ``plan`` (module docstring), in a world whose
-    ``surface`` and ``contact_model`` are perturbed per tap by ``noise`` (a
-    :class:`PositioningNoise`; default none) and whose striker errs as ``device`` says.
-    ``key``: a ``jax.random`` key (the run is a pure function of it).
-
-    ``max_taps`` (static) bounds the loop (a ``lax.scan``: the compiled cost is that of
-    ``max_taps`` plans and taps).  ``jit``/``vmap`` over ``start``, ``goal`` and ``key``
-    (Monte-Carlo: ``jax.vmap`` over keys); no derivatives.  Returns a
-    :class:`PositioningRun`; never raises on traced input.  Axisymmetric bodies (the
-    planners' domain).
-    """
-    check_axisymmetric_planning(body, surface, device, contact_model)
+def _check_inputs(plan, body, surface, device, contact_model, max_taps, noise, tolerance):
+    """The concrete checks both simulators make; returns ``(noise, n_taps, tol)``."""
+    check_body(body)
+    check_surface(surface)
+    body.require_boundary()
+    for name in ("striker", "placement_sd", "angle_sd", "speed_sd", "resolution", "deceleration", "tip_radius"):
+        if not hasattr(device, name):
+            raise TypeError(f"device must be a tapjax.Device (it has no {name!r}), got {type(device).__name__}")
+    if not isinstance(contact_model, ContactModel):
+        raise TypeError(f"contact_model must be a tapjax.ContactModel, got {type(contact_model).__name__}")
     if not callable(plan):
         raise TypeError("plan must be a planner: a callable plan(pose, goal) -> Tap (tapjax.planner)")
     noise = PositioningNoise() if noise is None else noise
@@ -129,12 +128,13 @@ def simulate_positioning(plan, body, surface, device, start, goal, key, *, conta
     tol = jnp.asarray(tolerance, dtype=jnp.result_type(float))
     if tol.shape != (2,):
         raise ValueError(f"tolerance must be (position [m], angle [rad]), got {tolerance!r}")
-    start, goal = check_pose(start, "start"), check_pose(goal, "goal")
-    res_pos, res_ang = device.resolution[0], device.resolution[1]
+    return noise, n_taps, tol
 
-    def within(pose):
-        err = goal - pose
-        return (jnp.sqrt(jnp.sum(err[:2] ** 2)) <= tol[0]) & (jnp.abs(wrap_angle(err[2])) <= tol[1])
+
+def _tap_step(plan, body, surface, device, contact_model, noise, goal):
+    """``step(carry, key) -> (carry, (pose, speed, taps_left, planned))``: one tap of the
+    closed loop (module docstring); a stopped run's carry comes back unchanged."""
+    res_pos, res_ang = device.resolution[0], device.resolution[1]
 
     def step(carry, key):
         pose, stopped, status, taps, prev_left, replans, seen_done = carry
@@ -152,7 +152,7 @@ def simulate_positioning(plan, body, surface, device, start, goal, key, *, conta
         q = jax.random.uniform(k_res, (3,), pose.dtype, -0.5, 0.5)
         go = ~stopped & ~t.done & (t.status == RESULTS.converged)
         safe = lambda a, default: jnp.where(go, a, default)  # noqa: E731 (a harmless tap where none is made)
-        R = body.boundary_radius
+        R = body.extent
         # the commanded contact, body frame at the seen orientation -> the true body frame
         contact = rotate(safe(t.contact, jnp.stack([-R, jnp.zeros_like(R)])), cam[2])
         normal = rotate(safe(t.normal, jnp.array([1.0, 0.0], pose.dtype)), cam[2])
@@ -166,7 +166,7 @@ def simulate_positioning(plan, body, surface, device, start, goal, key, *, conta
                                device.angle_sd * zd[2] + res_ang * q[2],
                                device.speed_sd * zd[3] * jnp.where(go, t.speed, 0.0)])
         nominal = NominalTap(safe(t.twist0, jnp.zeros(3, pose.dtype)),
-                             body.boundary_parameter(jnp.arctan2(contact[1], contact[0])), contact, normal,
+                             body.contact_parameter(contact, normal), contact, normal,
                              safe(t.speed, 0.1), safe(t.incidence, 0.0), jnp.asarray(0, jnp.int32), pose,
                              jnp.zeros((), pose.dtype), jnp.zeros(3, pose.dtype), device.tip_radius,
                              device.deceleration, jnp.full(3, jnp.nan, pose.dtype),
@@ -188,17 +188,117 @@ def simulate_positioning(plan, body, surface, device, start, goal, key, *, conta
                 jnp.where(go, left, prev_left), replans + replan.astype(jnp.int32),
                 seen_done | (~stopped & t.done)), out
 
+    return step
+
+
+def _init_carry(start):
     zero = jnp.asarray(0, jnp.int32)
-    init = (start, jnp.asarray(False), jnp.asarray(RESULTS.max_steps, jnp.int32), zero, jnp.asarray(-1, jnp.int32),
+    return (start, jnp.asarray(False), jnp.asarray(RESULTS.max_steps, jnp.int32), zero, jnp.asarray(-1, jnp.int32),
             zero, jnp.asarray(False))
-    (pose, stopped, status, taps, _, replans, seen_done), (poses, speeds, lefts, planned) = jax.lax.scan(
-        step, init, jax.random.split(key, n_taps))
-    # the last tap's pose has not been judged by the planner yet: success is the pose's
-    ok = within(pose)
-    status = jnp.where(ok, RESULTS.converged, jnp.where(status == RESULTS.converged, RESULTS.not_converged,
-                                                        status)).astype(jnp.int32)
+
+
+def _run(start, goal, tol, carry, poses, speeds, lefts, planned):
+    """The :class:`PositioningRun` of a finished loop."""
+    pose, stopped, status, taps, _, replans, seen_done = carry
     err = goal - pose
     err = err.at[2].set(wrap_angle(err[2]))
+    # the last tap's pose has not been judged by the planner yet: success is the pose's
+    ok = (jnp.sqrt(jnp.sum(err[:2] ** 2)) <= tol[0]) & (jnp.abs(err[2]) <= tol[1])
+    status = jnp.where(ok, RESULTS.converged, jnp.where(status == RESULTS.converged, RESULTS.not_converged,
+                                                        status)).astype(jnp.int32)
     return PositioningRun(jnp.concatenate([start[None], poses]), speeds, taps, pose, err, ok, status, lefts, replans,
                           seen_done, planned)
 
+
+def simulate_positioning(plan, body, surface, device, start, goal, key, *, contact_model, max_taps: int = 10,
+                         noise=None, tolerance=(1e-3, math.radians(1.0))) -> PositioningRun:
+    """Position ``body`` from the world pose ``start`` to ``goal`` (``(x, y, theta)`` [m,
+    m, rad]) tap by tap with the planner ``plan`` (module docstring), in a world whose
+    ``surface`` and ``contact_model`` are perturbed per tap by ``noise`` (a
+    :class:`PositioningNoise`; default none) and whose striker errs as ``device`` says.
+    ``key``: a ``jax.random`` key (the run is a pure function of it).
+
+    ``max_taps`` (static) bounds the loop (a ``lax.scan``: the compiled cost is that of
+    ``max_taps`` plans and taps, and under ``jax.vmap`` every run pays for all of them;
+    :func:`simulate_positioning_batch` runs a Monte-Carlo batch with refilled lanes
+    instead, to the same results).  ``jit``/``vmap`` over ``start``, ``goal`` and
+    ``key``; no derivatives.  Returns a :class:`PositioningRun`; never raises on traced
+    input.  Any convex body with a boundary: the disk planners' bodies (axisymmetric) and,
+    with :func:`tapjax.staircase_planner`, a square or polygon (its world taps then run
+    with the body's exact mechanics: direct integration, slower).
+    """
+    noise, n_taps, tol = _check_inputs(plan, body, surface, device, contact_model, max_taps, noise, tolerance)
+    start, goal = check_pose(start, "start"), check_pose(goal, "goal")
+    step = _tap_step(plan, body, surface, device, contact_model, noise, goal)
+    carry, (poses, speeds, lefts, planned) = jax.lax.scan(step, _init_carry(start), jax.random.split(key, n_taps))
+    return _run(start, goal, tol, carry, poses, speeds, lefts, planned)
+
+
+def simulate_positioning_batch(plan, body, surface, device, starts, goals, keys, *, contact_model,
+                               max_taps: int = 10, noise=None, tolerance=(1e-3, math.radians(1.0)),
+                               lanes: int = 128) -> PositioningRun:
+    """:func:`simulate_positioning` of ``N`` runs (``starts``, ``goals``: ``(N, 3)`` world
+    poses, or one ``(3,)`` goal for all; ``keys``: ``N`` ``jax.random`` keys), ``lanes``
+    (static) runs at a time with refilling (:func:`tapjax._core.lanes.refill_lanes`):
+    every pass makes one tap in each lane, and a lane whose run has stopped writes its
+    :class:`PositioningRun` and takes the next run.  A Monte-Carlo batch then costs
+    about ``N x mean taps / lanes`` passes instead of ``N x max_taps`` lane-taps (most
+    runs stop after two or three taps of the ten or twelve allowed).
+
+    Each run makes exactly the taps it makes alone (the same step, the same keys), so
+    the result equals ``jax.vmap`` of :func:`simulate_positioning` whatever ``lanes``
+    and the order of the batch.  ``jit``-able (``plan`` a pytree argument or closed
+    over); forward values only; never raises on traced input.  Returns a
+    :class:`PositioningRun` whose fields have a leading axis ``N``.
+    """
+    noise, n_taps, tol = _check_inputs(plan, body, surface, device, contact_model, max_taps, noise, tolerance)
+    starts = jnp.asarray(starts, jnp.result_type(float))
+    if starts.ndim != 2 or starts.shape[1] != 3 or starts.shape[0] < 1:
+        raise ValueError(f"starts must have shape (N, 3) = world poses (x, y, theta), N >= 1; got {starts.shape}")
+    n = starts.shape[0]
+    goals = jnp.asarray(goals, starts.dtype)
+    if goals.shape == (3,):
+        goals = jnp.broadcast_to(goals, (n, 3))
+    if goals.shape != (n, 3):
+        raise ValueError(f"goals must have shape (3,) or (N, 3) = ({n}, 3); got {goals.shape}")
+    typed = jax.dtypes.issubdtype(jnp.asarray(keys).dtype, jax.dtypes.prng_key) if hasattr(keys, "dtype") else False
+    raw = jax.random.key_data(keys) if typed else jnp.asarray(keys)
+    if raw.shape[0] != n:
+        raise ValueError(f"keys must hold one jax.random key per run ({n}); got shape {raw.shape}")
+    if int(lanes) < 1:
+        raise ValueError(f"lanes must be an integer >= 1, got {lanes}")
+    lanes = min(int(lanes), n)
+    wrap = (lambda k: jax.random.wrap_key_data(k)) if typed else (lambda k: k)  # noqa: E731
+    for name, arr in (("starts", starts), ("goals", goals)):
+        check_finite((name,), (arr,))
+    dtype = starts.dtype
+
+    def init(i):
+        run_keys = jax.random.split(wrap(raw[i]), n_taps)
+        keys_raw = jax.random.key_data(run_keys) if typed else run_keys
+        return (jnp.asarray(0, jnp.int32), _init_carry(starts[i]), keys_raw, jnp.full((n_taps, 3), jnp.nan, dtype),
+                jnp.full((n_taps,), jnp.nan, dtype), jnp.full((n_taps,), -1, jnp.int32),
+                jnp.full((n_taps, 3), jnp.nan, dtype))
+
+    def finished(c):
+        return c[1][1] | (c[0] >= n_taps)
+
+    def advance(i, c):
+        k, carry, run_keys, poses, speeds, lefts, planned = c
+        step = _tap_step(plan, body, surface, device, contact_model, noise, goals[i])
+        carry, (pose, speed, left, plan_d) = step(carry, wrap(run_keys[jnp.minimum(k, n_taps - 1)]))
+        new = (k + 1, carry, run_keys, poses.at[k].set(pose, mode="drop"), speeds.at[k].set(speed, mode="drop"),
+               lefts.at[k].set(left, mode="drop"), planned.at[k].set(plan_d, mode="drop"))
+        done = finished(c)
+        c = jax.tree_util.tree_map(lambda a, b: jnp.where(done, b, a), new, c)
+        return c, finished(c)
+
+    def result(i, c):
+        k, carry, _, poses, speeds, lefts, planned = c
+        # the rows after the run stopped repeat its last pose (as the scan's do)
+        poses = jnp.where((jnp.arange(n_taps) < k)[:, None], poses, carry[0])
+        return _run(starts[i], goals[i], tol, carry, poses, speeds, lefts, planned)
+
+    shapes = jax.eval_shape(lambda: result(0, init(0)))
+    out0 = jax.tree_util.tree_map(lambda s: jnp.zeros((n,) + s.shape, s.dtype), shapes)
+    return refill_lanes(n, lanes, init, advance, result, out0)

@@ -229,16 +229,7 @@ def nominal_tap(body, surface, striker, contact_model, *, distance, rotation, di
     sol = solve_slide(body, surface, target, theta0, table=table, tol=tol, max_iter=max_iter, rtol=rtol)
     tw = sol.twist0
     pose = jnp.stack([jnp.zeros_like(theta0), jnp.zeros_like(theta0), theta0]).astype(dtype)
-    v_body = rotate(tw[:2], -theta0)
-    eta = jnp.arctan2(v_body[1], v_body[0])
-    ratio = tw[2] / safe_norm(tw[:2])
-    choice = contact_point_mapping(body, ratio, eta, contact_model.mu_r)
-    default_point = jnp.stack([-body.extent, jnp.zeros_like(body.extent)]).astype(dtype)
-    found = choice.found & jnp.all(jnp.isfinite(choice.point))
-    setting = strike_for_twist(body, striker, contact=jnp.where(found, choice.point, default_point),
-                               normal=jnp.where(found, choice.normal, jnp.array([1.0, 0.0], dtype)), twist=tw,
-                               pose=pose, contact_model=contact_model, rtol=1e-7)
-    feasible = found & setting.feasible
+    choice, setting, feasible = strike_for_slide(body, striker, contact_model, tw, theta0)
     # NaN settings (no strike) are replaced by a harmless one so that concrete checks
     # downstream do not fire; the result is flagged and NaN below
     safe_point = jnp.where(feasible, choice.point, jnp.stack([-body.extent, jnp.zeros_like(body.extent)]))
@@ -259,6 +250,29 @@ def nominal_tap(body, surface, striker, contact_model, *, distance, rotation, di
                      direction, target, tip_radius, deceleration, jnp.where(feasible, moved.final_pose, nan), status)
     check_status(out.status, throw, "nominal_tap: no strike produces the wanted displacement")
     return out
+
+
+def strike_for_slide(body, striker, contact_model, twist0, theta0):
+    """The strike on ``body``'s outline that starts a slide with the world-frame twist
+    ``twist0`` from orientation ``theta0`` [rad]: :func:`tapjax.contact_point_mapping`
+    for the contact whose impulse gives the twist's ratio ``omega0 / |v0|`` in the
+    friction cone of ``contact_model.mu_r``, then :func:`tapjax.strike_for_twist` there.
+    Returns ``(choice, setting, feasible)`` (the contact choice, body frame; the striker
+    setting; whether both exist -- where not, the setting is that of a harmless central
+    strike and must not be used).  Shared by :func:`nominal_tap` and the planners that
+    solve the slide on a model of the body (:class:`tapjax.StaircasePlanner`)."""
+    dtype = twist0.dtype
+    pose = jnp.stack([jnp.zeros_like(theta0), jnp.zeros_like(theta0), theta0]).astype(dtype)
+    v_body = rotate(twist0[:2], -theta0)
+    eta = jnp.arctan2(v_body[1], v_body[0])
+    ratio = twist0[2] / safe_norm(twist0[:2])
+    choice = contact_point_mapping(body, ratio, eta, contact_model.mu_r)
+    default_point = jnp.stack([-body.extent, jnp.zeros_like(body.extent)]).astype(dtype)
+    found = choice.found & jnp.all(jnp.isfinite(choice.point))
+    setting = strike_for_twist(body, striker, contact=jnp.where(found, choice.point, default_point),
+                               normal=jnp.where(found, choice.normal, jnp.array([1.0, 0.0], dtype)), twist=twist0,
+                               pose=pose, contact_model=contact_model, rtol=1e-7)
+    return choice, setting, found & setting.feasible
 
 
 @pytree_dataclass
