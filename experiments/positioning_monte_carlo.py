@@ -55,6 +55,7 @@ THESIS = "Sec. 7.1-7.2 (Figs. 7.3-7.14), Sec. 7.3.1 (Fig. 7.15): positioning exp
 
 TASK = (0.010, math.radians(10.0))
 HARD_ROTATION = math.radians(25.0)  # a harder task (full run only): 10 mm with 25 deg
+AIM = 0.7  # rows "aim": the planner's tolerance is this fraction of the task's (success still judged at 1 mm / 1 deg)
 TOL = (1e-3, math.radians(1.0))
 MAX_TAPS = 12
 SQUARE_RUNS = 100  # the square's rows (full run): each tap solves the square's slide
@@ -148,6 +149,10 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
                  noise)]
     configs += [(f"{k} + vision", k, world_dev, noise_vision) for k in ("exact-two-tap", "multi-tap",
                                                                          "expected-distance") if k in kinds]
+    # the planner aiming at a box smaller than the task's (AIM of it), against the camera's
+    # false "done" (the plan's tolerance is traced: the same compiled program)
+    configs += [] if quick else [(f"{k} + vision, aim {AIM:g}", k, world_dev, noise_vision)
+                                 for k in ("multi-tap", "expected-distance")]
     configs += [] if quick else [(f"{k} @ 25 deg", k, world_dev, noise) for k in tj.PLANNER_KINDS]
     if only is not None:
         configs = [c for c in configs if c[0] in only]
@@ -159,7 +164,10 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
             sims[kind] = sim.lower(planners[kind], dev, nz, start, goal, keys).compile()
             timing[kind]["compile"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        r = jax.block_until_ready(sims[kind](planners[kind], dev, nz, start, g_cfg, keys))
+        plan = planners[kind]
+        if ", aim " in label:
+            plan = plan.replace(tolerance=plan.tolerance * AIM)
+        r = jax.block_until_ready(sims[kind](plan, dev, nz, start, g_cfg, keys))
         dt = time.perf_counter() - t0
         st = _stats(r, MAX_TAPS)
         st["seconds"] = dt
@@ -167,7 +175,7 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
         base = label.split(" + ")[0]
         says = "(10 mm with 25 deg: not in the thesis)" if " @ " in label else THESIS_SAYS.get(
             base, THESIS_SAYS.get(label, ""))
-        rows.append(f"  {label:28s} {100 * st['success']:6.1f} % {100 * st['within10']:6.1f} %  "
+        rows.append(f"  {label:36s} {100 * st['success']:6.1f} % {100 * st['within10']:6.1f} %  "
                     f"{st['median']:4.0f} {st['mean']:5.2f} {st['p90']:4.0f} {st['worst']:5d}   "
                     f"{st['replans_mean']:5.2f} "
                     f"{100 * st['no_replan']:5.0f} %  {100 * st['seen_done']:5.1f} %  {dt:6.1f} s   | "
@@ -179,7 +187,7 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
                                                     ("poses", "taps", "success", "replans", "status", "planned")})
         if progress is not None:
             progress(rows[-1] + f"   (compile {timing[kind].get('compile', 0.0):.1f} s)")
-    lines.append("  planner / world              success <=10 taps  med  mean  p90 worst  replans none   camera "
+    lines.append("  planner / world                      success <=10 taps  med  mean  p90 worst  replans none   camera "
                  "done   warm    | thesis")
     lines += rows
     lines.append("  (the 'warm' seconds exclude compilation: each planner's closed loop is compiled once for the "
@@ -187,7 +195,7 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
     for kind in kinds:
         tm = timing[kind]
         lines.append(f"  {kind}: planner made in {tm['make']:.1f} s, closed loop compiled in "
-                     f"{tm.get('compile', float('nan')):.1f} s ({n} runs, {LANES} lanes)")
+                     f"{tm.get('compile', float('nan')):.1f} s ({n} runs, {min(LANES, n)} lanes)")
     if not quick and only is None:
         ed, mt = results["expected-distance"][1], results["multi-tap"][1]
         ex, co = results["exact-two-tap"][1], results["conservative-two-tap"][1]
@@ -253,7 +261,7 @@ def _square_rows(tj, jax, jnp, out, progress, n=SQUARE_RUNS):
 
 
 def _slug(label):
-    return label.replace(" + ", "_").replace(" / ", "_").replace(" ", "_")
+    return label.replace(" + ", "_").replace(" / ", "_").replace(",", "").replace("@", "at").replace(" ", "_")
 
 
 def _frame(start, goal):
