@@ -48,17 +48,17 @@ def _timed(f, *args):
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--n", type=int, default=1000)
-    p.add_argument("--runs", type=int, default=500)
+    p.add_argument("--runs", type=int, default=None)
     p.add_argument("--quick", action="store_true")
     p.add_argument("--kind", action="append", default=None)
     p.add_argument("--total", default=None, help="a planner kind: 1,000 runs timed from nothing")
     p.add_argument("--lanes", type=int, default=128)
     a = p.parse_args()
     if a.total:
-        return total(a.total, 40 if a.quick else (a.runs if a.runs != 500 else 1000), a.lanes)
+        return total(a.total, 40 if a.quick else (a.runs or 1000), a.lanes)
     if a.kind:
-        return closed_loop(a.kind, 20 if a.quick else a.runs)
-    n, runs = (50, 20) if a.quick else (a.n, a.runs)
+        return closed_loop(a.kind, 20 if a.quick else (a.runs or 500))
+    n, runs = (50, 20) if a.quick else (a.n, a.runs or 500)
     s = tj.thesis_setup()
     table = tj.axisymmetric_table(s.body, s.surface)
     plan = tj.planner("exact-two-tap", table=table)

@@ -229,7 +229,8 @@ def _square_rows(tj, jax, jnp, out, progress, n=SQUARE_RUNS):
 
     sq, surf = tj.rectangle(0.0762, 0.0762, 0.2051), tj.Surface(0.21, torque_scale=2.17)  # Table 6.1
     ball, model = tj.Striker.sphere(0.0293, 0.0127), tj.ContactModel(0.2, 0.76)  # wrecking ball, Table 6.14
-    plan = tj.staircase_planner(sq, surf, tj.Device(ball, 0.02, 10.0), model)
+    perfect = tj.Device(ball, 0.02, 10.0, tip_radius=0.0127)
+    plan = tj.staircase_planner(sq, surf, perfect, model)
     rng = np.random.default_rng(2)
     start = np.column_stack([rng.uniform(-0.1, 0.1, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
     ang = rng.uniform(-np.pi, np.pi, n)
@@ -238,7 +239,6 @@ def _square_rows(tj, jax, jnp, out, progress, n=SQUARE_RUNS):
     sim = jax.jit(lambda d, nz: tj.simulate_positioning_batch(plan, sq, surf, d, jnp.asarray(start), jnp.asarray(goal),
                                                               keys, contact_model=model, noise=nz, max_taps=MAX_TAPS,
                                                               lanes=32))
-    perfect = tj.Device(ball, 0.02, 10.0, tip_radius=0.0127)
     worlds = [("error-free device", perfect, tj.PositioningNoise()),
               ("device errors", perfect.replace(**WORLD), tj.PositioningNoise()),
               ("device + world", perfect.replace(**WORLD), tj.PositioningNoise(**NOISE))]

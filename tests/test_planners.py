@@ -272,6 +272,15 @@ def test_contact_parameter_round_trip():
         p2, n2 = body.boundary_contact(body.contact_parameter(p, n))
         np.testing.assert_allclose(np.asarray(p2), np.asarray(p), atol=1e-12)
         np.testing.assert_allclose(np.asarray(n2), np.asarray(n), atol=1e-12)
+    # a square's vertex: the edge is the one whose normal is given
+    sq = tj.rectangle(0.0762, 0.0762, 0.2051)
+    for s in (1.0, 2.0, 3.0):
+        p, n_after = sq.boundary_contact(jnp.asarray(s))
+        _, n_before = sq.boundary_contact(jnp.asarray(s - 0.5))
+        for n in (n_after, n_before):
+            p2, n2 = sq.boundary_contact(sq.contact_parameter(p, n))
+            np.testing.assert_allclose(np.asarray(p2), np.asarray(p), atol=1e-12)
+            np.testing.assert_allclose(np.asarray(n2), np.asarray(n), atol=1e-12)
 
 
 @pytest.mark.slow

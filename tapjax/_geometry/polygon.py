@@ -206,15 +206,18 @@ class Polygon(Body):
         return v[i] + t[..., None] * (w[i] - v[i]), normals[i]
 
     def contact_parameter(self, point, normal):
-        """``i + t`` on the nearest edge ``i`` (``t`` in ``[0, 1]`` along it; at a vertex
-        the lower-numbered edge); ``normal`` is not needed."""
+        """``i + t`` on the nearest edge ``i`` (``t`` in ``[0, 1)`` along it); at a vertex
+        (two edges as near) the edge whose normal is closest to ``normal``."""
         point = jnp.asarray(point, dtype=jnp.result_type(float))
-        v, w, _ = self._edges()
+        normal = jnp.asarray(normal, point.dtype)
+        v, w, normals = self._edges()
         d = w - v
         t = jnp.clip(jnp.sum((point[..., None, :] - v) * d, -1) / jnp.sum(d * d, -1), 0.0, 1.0)
         dist = jnp.sum((point[..., None, :] - (v + t[..., None] * d)) ** 2, -1)
-        i = jnp.argmin(dist, axis=-1)
-        return i.astype(t.dtype) + jnp.take_along_axis(t, i[..., None], -1)[..., 0]
+        near = dist <= jnp.min(dist, -1, keepdims=True) + 1e-24 * (1.0 + jnp.sum(point**2, -1, keepdims=True))
+        i = jnp.argmax(jnp.where(near, jnp.sum(normal[..., None, :] * normals, -1), -jnp.inf), axis=-1)
+        ti = jnp.take_along_axis(t, i[..., None], -1)[..., 0]
+        return i.astype(t.dtype) + jnp.minimum(ti, 1.0 - 1e-12)
 
     def contact_normal(self, point):
         """The normal of the nearest edge (at a vertex, the lower-numbered of the two)."""

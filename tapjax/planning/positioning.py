@@ -44,7 +44,7 @@ from .._core.pytree import pytree_dataclass, set_fields
 from .._core.status import RESULTS
 from .._core.safe_math import perp, rotate
 from .._core.lanes import refill_lanes
-from .._core.validation import check_finite, check_pose, scalar
+from .._core.validation import check_finite, check_pose, poison, scalar
 from .._geometry.body import check_body
 from .._impact.contact_model import ContactModel
 from .._sliding.slide import check_surface
@@ -261,16 +261,25 @@ def simulate_positioning_batch(plan, body, surface, device, starts, goals, keys,
         goals = jnp.broadcast_to(goals, (n, 3))
     if goals.shape != (n, 3):
         raise ValueError(f"goals must have shape (3,) or (N, 3) = ({n}, 3); got {goals.shape}")
-    typed = jax.dtypes.issubdtype(jnp.asarray(keys).dtype, jax.dtypes.prng_key) if hasattr(keys, "dtype") else False
-    raw = jax.random.key_data(keys) if typed else jnp.asarray(keys)
-    if raw.shape[0] != n:
-        raise ValueError(f"keys must hold one jax.random key per run ({n}); got shape {raw.shape}")
+    keys = jnp.asarray(keys)
+    typed = jax.dtypes.issubdtype(keys.dtype, jax.dtypes.prng_key)
+    if (keys.ndim != 1 if typed else keys.ndim != 2) or keys.shape[0] != n:
+        raise ValueError(f"keys must hold one jax.random key per run ({n}): typed keys of shape ({n},) or raw keys of "
+                         f"shape ({n}, k); got shape {keys.shape}")
+    raw = jax.random.key_data(keys) if typed else keys
     if int(lanes) < 1:
         raise ValueError(f"lanes must be an integer >= 1, got {lanes}")
     lanes = min(int(lanes), n)
-    wrap = (lambda k: jax.random.wrap_key_data(k)) if typed else (lambda k: k)  # noqa: E731
+    if typed:
+        impl = jax.random.key_impl(keys)
+        wrap = lambda k: jax.random.wrap_key_data(k, impl=impl)  # noqa: E731
+    else:
+        wrap = lambda k: k  # noqa: E731
     for name, arr in (("starts", starts), ("goals", goals)):
         check_finite((name,), (arr,))
+    # a traced row with a non-finite entry is all NaN, as check_pose makes it for one run
+    starts = poison(starts, jnp.all(jnp.isfinite(starts), -1, keepdims=True))
+    goals = poison(goals, jnp.all(jnp.isfinite(goals), -1, keepdims=True))
     dtype = starts.dtype
 
     def init(i):

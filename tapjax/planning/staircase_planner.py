@@ -165,20 +165,24 @@ def staircase_planner(body, surface, device, contact_model, *, tolerance=(1e-3, 
     mu_r = float(contact_model.mu_r)
     half = 0.8 * math.atan(mu_r)
     etas = np.linspace(-half, half, directions) if directions > 1 else np.zeros(1)
-    cones = [directional_cone(body, model_body, model_surface, contact_model.mu_r, float(e)) for e in etas]
+    # every direction of every face, each with its own K(eta) (one compiled program;
+    # correct for any outline, not only a symmetric one)
+    all_etas = np.concatenate([etas + 2.0 * math.pi * f / faces for f in range(faces)])
+    cone_of = jax.jit(jax.vmap(lambda e: directional_cone(body, model_body, model_surface, contact_model.mu_r, e)))
+    raw = cone_of(jnp.asarray(all_etas))
+    empty = ~np.isfinite(np.asarray(raw.slope_lo)) | ~np.isfinite(np.asarray(raw.slope_hi))
+    if np.any(empty):
+        raise ValueError(f"no contact of the outline pushes it along eta = {all_etas[empty].round(4).tolist()} rad "
+                         f"(mu_r = {mu_r}): lower directions or faces, or check the outline's symmetry")
     if max_distance is None:
-        span = float(spanning_distance(cones[len(cones) // 2]))
+        k0 = directions // 2
+        span = float(spanning_distance(jax.tree_util.tree_map(lambda a: a[k0], raw)))
         max_distance = max(0.1, 2.0 * span) if math.isfinite(span) else 0.1
     md = float(max_distance)
     if not (math.isfinite(md) and md > 0):
         raise ValueError(f"max_distance must be finite and > 0 [m], got {max_distance!r}")
-    fan = []
-    for f in range(faces):
-        for c in cones:
-            mid, half_width = 0.5 * (c.slope_lo + c.slope_hi), 0.5 * (c.slope_hi - c.slope_lo) * (1.0 - margin)
-            fan.append(c.replace(eta=c.eta + 2.0 * math.pi * f / faces, slope_lo=mid - half_width,
-                                 slope_hi=mid + half_width))
-    stacked = jax.tree_util.tree_map(lambda *a: jnp.stack(a), *fan)
+    mid, half_width = 0.5 * (raw.slope_lo + raw.slope_hi), 0.5 * (raw.slope_hi - raw.slope_lo) * (1.0 - margin)
+    stacked = raw.replace(slope_lo=mid - half_width, slope_hi=mid + half_width)
     dtype = jnp.result_type(float)
     return StaircasePlanner(body, surface, device, contact_model, model_body, model_surface, table, stacked,
                             jnp.asarray(tol, dtype), jnp.asarray(md, dtype), candidates, bool(exact))
