@@ -13,8 +13,9 @@ Every figure is measured in this run, beside its baseline measured in the same r
       ``slide_batch`` (lane refilling), error against rtol 1e-12; baselines in the same
       run: ``jit(vmap(slide))`` and the previous polygon loads (256-point far-field rule).
 * P4  ``jacfwd`` of the displacement with respect to the twist vs the forward slide.
-* INV nonaxisymmetric inverse (method "auto": practical then Newton) on targets made by
-      forward slides of random twists of a square, a random polygon and a barbell.
+* INV nonaxisymmetric inverse (solve_slide_batch: lane-refilling Newton; baseline
+      solve_slide "auto", practical then Newton) on targets made by forward slides of
+      random twists of a square, a random polygon and a barbell.
 * SHARD the P3 square batch with JAX_NUM_CPU_DEVICES = 1 and 2 (two fresh processes).
 
     python benchmarks/bench_inverse_and_batch.py [--only P1,P2,P3,P4,INV,SHARD] [--quick]
@@ -211,32 +212,63 @@ def p4(quick):
               f"{tjac / tf:.2f}x a forward slide (target <= 3x)")
 
 
+INV_LANES = 64
+
+
 def inverse_general(quick):
+    """1,000 reachable targets (334 per body: forward slides of random twists) by
+    ``solve_slide_batch`` (lane-refilling Newton), timed after compilation and with it;
+    every converged twist checked by an independent tight slide; baseline: ``solve_slide``
+    (``method="auto"``, ``jit(vmap)``) on the first targets of each body in the same run."""
     n_each = 20 if quick else 334
+    n_base = 10 if quick else 30
     bodies = [("square", tj.rectangle(0.0762, 0.0762, 0.2051)), ("polygon", random_polygon()),
               ("barbell", tj.barbell(0.1, 0.1))]
-    total, conv_all, worst = 0, 0, 0.0
+    total, conv_all, worst, worst_rel, t_all, t_first_all = 0, 0, 0.0, 0.0, 0.0, 0.0
     for i, (name, body) in enumerate(bodies):
         tw, th = nonaxisymmetric_twists(n_each, seed=10 + i)
         fwd = tj.slide(body, SURF, tw, th)
         ok = np.asarray(fwd.converged)
         targets, th = fwd.displacement[ok], th[ok]  # reachable targets: forward slides that converged
-        f = lambda t, h: tj.solve_slide(body, SURF, t, h)  # noqa: E731
-        t = best_time(f, targets, th, repeat=1)
-        res = f(targets, th)
+        f = lambda t, h: tj.solve_slide_batch(body, SURF, t, h, lanes=INV_LANES)  # noqa: E731
+        t0 = time.perf_counter()
+        jax.block_until_ready(f(targets, th))  # compilation and the first run
+        t_first = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        res = jax.block_until_ready(f(targets, th))
+        t = time.perf_counter() - t0
         c = np.asarray(res.converged)
         # independent check of the converged ones by a tight direct slide
         d = np.asarray(jax.jit(jax.vmap(lambda w, h: tj.slide(body, SURF, w, h, rtol=1e-12).displacement))(
             res.twist0, th))
         err = np.max(np.abs(d - np.asarray(targets)), axis=1)
+        tg = np.asarray(targets)
+        # relative as the tolerance is: translation / (1 + |d|), rotation / (1 + |dtheta|)
+        rel = np.maximum(np.hypot(*(d - tg)[:, :2].T) / (1 + np.hypot(*tg[:, :2].T)),
+                         np.abs(d - tg)[:, 2] / (1 + np.abs(tg[:, 2])))
         worst = max(worst, float(np.max(err[c])) if c.any() else np.inf)
+        worst_rel = max(worst_rel, float(np.max(rel[c])) if c.any() else np.inf)
         total += len(c)
         conv_all += int(c.sum())
+        t_all += t
+        t_first_all += t_first
+        g = lambda t, h: tj.solve_slide(body, SURF, t, h)  # noqa: E731
+        tb = best_time(g, targets[:n_base], th[:n_base], repeat=1)
+        rb = g(targets[:n_base], th[:n_base])
+        ev = np.asarray(res.evaluations)
         print(f"INV {name}: {len(c)} targets ({int((~ok).sum())} forward slides not converged, left out) in "
-              f"{t:.2f} s -> {len(c) / t:,.1f} solves/s; converged {100 * c.mean():.1f}%; max residual of converged "
-              f"(tight direct slide) {float(np.max(err[c])):.1e}; iterations mean {float(np.mean(np.asarray(res.iterations))):.1f}")
-    print(f"INV all: converged {conv_all}/{total} = {100 * conv_all / total:.2f}% (target >= 99%), "
-          f"max residual {worst:.1e} (target <= 1e-7)")
+              f"{t:.2f} s -> {len(c) / t:,.1f} solves/s (with compilation {t_first:.1f} s); converged "
+              f"{100 * c.mean():.1f}%; max residual of converged (tight direct slide) {float(np.max(err[c])):.1e} "
+              f"({float(np.max(rel[c])):.1e} relative); "
+              f"iterations mean {float(np.mean(np.asarray(res.iterations))):.2f}, slides per target mean "
+              f"{ev.mean():.2f} max {ev.max()}")
+        print(f"INV {name} baseline solve_slide (auto: practical then Newton, jit(vmap)) on {n_base}: "
+              f"{n_base / tb:,.1f} solves/s, converged {100 * float(np.mean(np.asarray(rb.converged))):.0f}% -> "
+              f"solve_slide_batch {len(c) / t / (n_base / tb):.1f}x")
+    print(f"INV all: {total} targets in {t_all:.1f} s after compilation ({t_first_all:.1f} s with it; target "
+          f"<= 60 s); converged {conv_all}/{total} = {100 * conv_all / total:.2f}% (target >= 99%), max residual "
+          f"{worst:.1e} m or rad, {worst_rel:.1e} relative to (1 + |target|) (the slides' own accuracy at rtol 1e-10; "
+          f"an independent slide contradicting a converged result would show as more than 1e-7 relative)")
 
 
 def shard(quick):

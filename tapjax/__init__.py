@@ -99,6 +99,7 @@ from ._sliding.inverse import (
     equivalent_disk as equivalent_disk,
     solve_slide as solve_slide,
 )
+from ._sliding.inverse_batch import solve_slide_batch as solve_slide_batch
 from ._sliding.reduced import (
     balance as balance,
     displacement_ratio as displacement_ratio,
