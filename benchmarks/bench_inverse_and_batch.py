@@ -48,8 +48,9 @@ P3_RTOL = 1e-8  # rtol 1e-7 errs by about 5e-6 on these slides; 1e-8 meets the 1
 DISK = tj.disk(R, M)
 
 
-def best_time(fn, *args, repeat=2):
-    jax.block_until_ready(fn(*args))  # compile
+def best_time(fn, *args, repeat=2, compiled=False):
+    if not compiled:
+        jax.block_until_ready(fn(*args))  # compile
     best = np.inf
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -204,10 +205,16 @@ def p3(quick, base=None):
 def p4(quick):
     n = 300 if quick else 1000
     tw, th = nonaxisymmetric_twists(n, seed=1)
-    for name, body in [("disk", DISK), ("square", tj.rectangle(0.0762, 0.0762, 0.2051))]:
+    for name, body in [("disk", DISK), ("square", tj.rectangle(0.0762, 0.0762, 0.2051)),
+                       ("heptagon", random_polygon())]:
         fwd = jax.jit(jax.vmap(lambda t, h: tj.slide(body, SURF, t, h).displacement))
         jac = jax.jit(jax.vmap(jax.jacfwd(lambda t, h: tj.slide(body, SURF, t, h).displacement)))
-        tf, tjac = best_time(fwd, tw, th), best_time(jac, tw, th)
+        # interleaved, best of five each (the machine's speed varies from run to run)
+        jax.block_until_ready((fwd(tw, th), jac(tw, th)))
+        tf = tjac = np.inf
+        for _ in range(5):
+            tf = min(tf, best_time(fwd, tw, th, repeat=1, compiled=True))
+            tjac = min(tjac, best_time(jac, tw, th, repeat=1, compiled=True))
         print(f"P4 {name}: forward {n / tf:,.0f} slides/s, jacfwd wrt twist {n / tjac:,.0f}/s -> Jacobian costs "
               f"{tjac / tf:.2f}x a forward slide (target <= 3x)")
 

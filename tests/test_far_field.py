@@ -164,3 +164,59 @@ def test_slide_batch_flags_invalid_input_and_rejects_bad_arguments():
     object.__setattr__(bad, "mu", jnp.asarray(-0.1))
     res = f(tw, bad)
     assert not bool(np.any(np.asarray(res.converged)))
+
+
+# ------------------------------------------------- the loads' analytic twist Jacobian
+
+def _mixed_twists(body, n, seed):
+    """Body-frame ``(v, omega)``: the ICR inside, near, beyond the switch to the far
+    field, pure translation and pure spin, tiny and large twists."""
+    rng = np.random.default_rng(seed)
+    r = float(body.extent)
+    beta = np.exp(rng.uniform(np.log(0.05), np.log(200.0), n))  # ICR distance / extent
+    phi, w = rng.uniform(0, 2 * np.pi, n), rng.choice([-1.0, 1.0], n) * np.exp(rng.uniform(-3, 4, n))
+    x = np.stack([np.cos(phi) * beta * r * np.abs(w), np.sin(phi) * beta * r * np.abs(w), w], 1)
+    x[:4] = [[0.8, -0.3, 0.0], [0.0, 0.0, 5.0], [1e-150, 2e-150, 1e-152], [-2.0, 1.0, -1e-9]]
+    x[4] = [8.0 * r * 3.0, 0.0, 3.0]  # the ICR on the switch radius
+    return jnp.asarray(x)
+
+
+@pytest.mark.parametrize("body", POLYGONS, ids=["square", "heptagon"])
+def test_analytic_load_jacobian_matches_autodiff_and_finite_differences(body):
+    """The custom forward derivative of the polygon loads (divergence-theorem edge sums
+    near, the differentiated series far) against forward-mode autodiff of the plain
+    formulas, and against float64 central differences where the loads are smooth."""
+    from tapjax._geometry.polygon import _plain_loads, polygon_loads
+
+    pb = body.prepared()
+    args = (pb.polygon.vertices, pb.polygon.mass, pb.far_coefficients)
+
+    def as_vec(fn):
+        return lambda x: jnp.concatenate([fn(*args, x[:2], x[2])[0], fn(*args, x[:2], x[2])[1][None]])
+
+    x = _mixed_twists(body, 400, seed=7)
+    j_new = np.asarray(jax.jit(jax.vmap(jax.jacfwd(as_vec(polygon_loads))))(x))
+    j_ad = np.asarray(jax.jit(jax.vmap(jax.jacfwd(as_vec(_plain_loads))))(x))
+    assert np.all(np.isfinite(j_new))
+    # scale: the loads' own size over the twist's (they depend on its direction only)
+    scale = float(body.mass) / np.linalg.norm(np.asarray(x) * np.array([1.0, 1.0, float(body.extent)]), axis=1)
+    err = np.max(np.abs(j_new - j_ad), axis=(1, 2)) / (scale * np.maximum(1.0, float(body.extent)))
+    assert err.max() < 1e-10, (err.max(), np.asarray(x)[np.argmax(err)])
+    # independent: central differences (step relative to the twist) at generic twists
+    f = jax.jit(as_vec(polygon_loads))
+    for xi in np.asarray(x)[10:30]:
+        h = 1e-6 * np.linalg.norm(xi)
+        fd = np.stack([(np.asarray(f(jnp.asarray(xi + h * e))) - np.asarray(f(jnp.asarray(xi - h * e)))) / (2 * h)
+                       for e in np.eye(3)], 1)
+        jn = np.asarray(jax.jacfwd(as_vec(polygon_loads))(jnp.asarray(xi)))
+        np.testing.assert_allclose(jn, fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
+    # the loads depend on the direction only: the Jacobian annihilates the twist
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", j_new, np.asarray(x)), 0.0,
+                               atol=1e-9 * float(body.mass))
+    # reverse mode transposes the rule; tangents of the body go through the formulas
+    g = jax.grad(lambda m, xx: polygon_loads(args[0], m, args[2], xx[:2], xx[2])[1])(args[1], x[12])
+    g0 = jax.grad(lambda m, xx: _plain_loads(args[0], m, args[2], xx[:2], xx[2])[1])(args[1], x[12])
+    np.testing.assert_allclose(float(g), float(g0), rtol=1e-12)
+    gv = jax.grad(lambda vv: jnp.sum(polygon_loads(vv, *args[1:], x[13][:2], x[13][2])[0]))(args[0])
+    gv0 = jax.grad(lambda vv: jnp.sum(_plain_loads(vv, *args[1:], x[13][:2], x[13][2])[0]))(args[0])
+    np.testing.assert_allclose(np.asarray(gv), np.asarray(gv0), rtol=1e-10, atol=1e-14)

@@ -42,7 +42,7 @@ import numpy as np
 
 
 __all__ = ["FAR_ORDER", "FAR_RATIO", "region_moments", "far_field_coefficients", "far_field_loads",
-           "expansion_coefficients"]
+           "far_field_jacobian", "expansion_coefficients"]
 
 FAR_ORDER = 12  # K
 FAR_RATIO = 8.0  # the expansion serves ICR distances >= FAR_RATIO * extent
@@ -137,3 +137,49 @@ def far_field_loads(coefficients, v, omega):
     force = jnp.stack([hx * s[0] - hy * s[1], hx * s[1] + hy * s[0]])
     torque = hx * s[3] + hy * s[2]
     return jnp.where(moving, force, 0.0), jnp.where(moving, torque, 0.0)
+
+
+def _horner2_grad(c, xi, eta):
+    """:func:`_horner2` and its two partial derivatives ``(s, ds/dxi, ds/deta)`` in one
+    pass (the value path is the same arithmetic as :func:`_horner2`)."""
+    order = c.shape[-1] - 1
+    acc = c[..., order]
+    dacc = jnp.zeros_like(acc)
+    for q in range(order - 1, -1, -1):
+        dacc = dacc * eta + acc
+        acc = acc * eta + c[..., q]
+    out, d_eta = acc[..., order], dacc[..., order]
+    d_xi = jnp.zeros_like(out)
+    for p in range(order - 1, -1, -1):
+        d_xi = d_xi * xi + out
+        out = out * xi + acc[..., p]
+        d_eta = d_eta * xi + dacc[..., p]
+    return out, d_xi, d_eta
+
+
+def far_field_jacobian(coefficients, v, omega):
+    """``d(force (2,), torque)/d(v_x, v_y, omega)`` (3 x 3) of :func:`far_field_loads`
+    in closed form: the series and its two partial derivatives in ``(xi, eta)`` by one
+    Horner pass, through ``h = v/|v|``, ``xi = -omega v_y/|v|^2``, ``eta = -omega
+    v_x/|v|^2`` (every factor written with ``spin = omega/|v|`` and ``1/|v|``, so nothing
+    overflows for a tiny velocity that the far field serves).  Zero at ``v = 0``."""
+    moving = jnp.any(v != 0)
+    v = jnp.where(moving, v, jnp.array([1.0, 0.0], v.dtype))
+    omega = jnp.where(moving, omega, 0.0)
+    ms = jax.lax.stop_gradient(jnp.maximum(jnp.abs(v[0]), jnp.abs(v[1])))
+    sx, sy = v[0] / ms, v[1] / ms
+    norm = jnp.sqrt(sx * sx + sy * sy)
+    hx, hy = sx / norm, sy / norm
+    spin = (omega / ms) / norm
+    inv_rho = (1.0 / ms) / norm
+    s, s_xi, s_eta = _horner2_grad(coefficients, -spin * hy, -spin * hx)  # (4,) each
+    zero = jnp.zeros_like(hx)
+    dhx = inv_rho * jnp.stack([hy * hy, -hx * hy, zero])
+    dhy = inv_rho * jnp.stack([-hx * hy, hx * hx, zero])
+    dxi = inv_rho * jnp.stack([2.0 * spin * hx * hy, spin * (2.0 * hy * hy - 1.0), -hy])
+    deta = inv_rho * jnp.stack([spin * (2.0 * hx * hx - 1.0), 2.0 * spin * hx * hy, -hx])
+    ds = s_xi[:, None] * dxi[None, :] + s_eta[:, None] * deta[None, :]  # (4, 3)
+    jac = jnp.stack([dhx * s[0] + hx * ds[0] - dhy * s[1] - hy * ds[1],
+                     dhx * s[1] + hx * ds[1] + dhy * s[0] + hy * ds[0],
+                     dhx * s[3] + hx * ds[3] + dhy * s[2] + hy * ds[2]])
+    return jnp.where(moving, jac, 0.0)

@@ -26,18 +26,21 @@ vertices.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.custom_derivatives import SymbolicZero
 
 from .._core.pytree import pytree_dataclass, set_fields
 from .._core.quadrature import gauss_legendre_01
 from .._core.safe_math import cross2, perp, safe_sqrt, safe_unit
 from .._core.validation import concrete, points_array, scalar
 from .body import Body, uniform_region_loads
-from .far_field import FAR_ORDER, FAR_RATIO, far_field_coefficients, far_field_loads, region_moments
+from .far_field import (FAR_ORDER, FAR_RATIO, far_field_coefficients, far_field_jacobian, far_field_loads,
+                        region_moments)
 
 __all__ = ["Polygon", "polygon", "rectangle", "fan_quadrature", "normalised_vertices", "polygon_moments"]
 
@@ -58,7 +61,7 @@ def fan_quadrature(vertices, n):
     return pts.reshape(-1, 2), weights.reshape(-1)
 
 
-def _closed_form(verts, c):
+def _closed_form(verts, c, with_jacobian=False):
     """``(int e dA, int |r - c| dA)`` over the polygon, ``e = (r - c)/|r - c|``.
 
     Signed fan of triangles (c, A_i, A_{i+1}); for the edge A -> B of length ``L`` with
@@ -74,6 +77,12 @@ def _closed_form(verts, c):
     ``rho_B - rho_A = L (t_A + t_B)/(rho_A + rho_B)`` and ``t_B rho_B - t_A rho_A =
     L rho_B + t_A (rho_B - rho_A)``.  ``h^2 D`` vanishes with ``h`` (value and gradient;
     below ``|h| = 1e-100`` m it is set to its limit 0).
+
+    ``with_jacobian=True`` also returns ``d(int e dA)/dc`` (2 x 2) from the same edge
+    quantities: since ``d e(r - c)/dc_j = -d e/dr_j``, the divergence theorem makes it
+    ``-sum_edges (int_edge e ds) n^T`` (the singularity at ``c`` is integrable and its
+    small circle contributes nothing), and along a straight edge ``int e ds = u (rho_B -
+    rho_A) + n h D`` -- no new transcendental.  (``d(int rho dA)/dc = -int e dA``.)
     """
     a = verts
     d = jnp.roll(verts, -1, axis=0) - a
@@ -95,12 +104,20 @@ def _closed_form(verts, c):
     h2 = h * h
     x = jnp.where(same, length * (ta + tb) / jnp.where(same, tb * ra + ta * rb, 1.0),
                   (tb * ra - ta * rb) / jnp.where(tiny, 1.0, h2))
-    dg = jnp.where(tiny, 0.0, h2 * jnp.arcsinh(x))
+    ash = jnp.arcsinh(x)
+    dg = jnp.where(tiny, 0.0, h2 * ash)
     hd = h * drho
     ivx = 0.5 * jnp.sum(uy * dg + ux * hd)
     ivy = 0.5 * jnp.sum(-ux * dg + uy * hd)
     irho = jnp.sum(h / 6.0 * (length * rb + ta * drho + dg))
-    return jnp.stack([ivx, ivy]), irho
+    if not with_jacobian:
+        return jnp.stack([ivx, ivy]), irho
+    # int_edge e ds = u drho + n h D, outward normal n = (uy, -ux)
+    hD = jnp.where(tiny, 0.0, h * ash)
+    ex, ey = ux * drho + uy * hD, uy * drho - ux * hD
+    jac = -jnp.stack([jnp.stack([jnp.sum(ex * uy), -jnp.sum(ex * ux)]),
+                      jnp.stack([jnp.sum(ey * uy), -jnp.sum(ey * ux)])])
+    return jnp.stack([ivx, ivy]), irho, jac
 
 
 def polygon_moments(vertices, order=FAR_ORDER):
@@ -292,10 +309,78 @@ class PolygonLoads(Body):
         return self
 
     def unit_loads(self, v, omega):
-        poly, coef = self.polygon, self.far_coefficients
-        verts = poly.vertices
-        return uniform_region_loads(v, omega, poly.extent, poly.mass / poly.area, lambda c: _closed_form(verts, c),
-                                    lambda vf, wf: far_field_loads(coef, vf, wf), FAR_RATIO)
+        poly = self.polygon
+        return polygon_loads(poly.vertices, poly.mass, self.far_coefficients, v, omega)
+
+
+def _plain_loads(verts, mass, coef, v, omega):
+    poly = Polygon.__new__(Polygon)  # (no validation: the fields are already normalised)
+    object.__setattr__(poly, "vertices", verts)
+    object.__setattr__(poly, "mass", mass)
+    return uniform_region_loads(v, omega, poly.extent, mass / poly.area, lambda c: _closed_form(verts, c),
+                                lambda vf, wf: far_field_loads(coef, vf, wf), FAR_RATIO)
+
+
+def _twist_jacobian(verts, mass, coef, v, omega):
+    """``d(force (2,), torque)/d(v, omega)`` (3 x 3) of the polygon's unit loads.
+
+    Near field: the closed form's own edge quantities (:func:`_closed_form` with its
+    Jacobian) through the ICR ``c = (-v_y, v_x)/omega``.  Far field: the series with
+    its partial derivatives in one Horner pass (:func:`.far_field.far_field_jacobian`).
+    """
+    dtype = v.dtype
+    area = 0.5 * jnp.sum(cross2(verts, jnp.roll(verts, -1, axis=0)))
+    extent = jnp.sqrt(jnp.max(jnp.sum(verts**2, axis=-1)))
+    density = mass / area
+    speed = jnp.sqrt(v[0] * v[0] + v[1] * v[1])
+    near = (speed <= FAR_RATIO * extent * jnp.abs(omega)) & (omega != 0)
+    vx, vy = jnp.where(near, v[0], 0.0), jnp.where(near, v[1], 0.0)
+    w_n = jnp.where(near, omega, 1.0)
+    c = jnp.stack([-vy / w_n, vx / w_n])
+    iv, _, div = _closed_form(verts, c, with_jacobian=True)
+    sgn = jnp.sign(w_n)
+    d_load_dc = density * sgn * jnp.stack([-div[1], div[0], div.T @ c])  # (3, 2): fx, fy, torque wrt c
+    dc = jnp.stack([jnp.stack([jnp.zeros((), dtype), -1.0 / w_n, vy / (w_n * w_n)]),
+                    jnp.stack([1.0 / w_n, jnp.zeros((), dtype), -vx / (w_n * w_n)])])  # (2, 3)
+    j_near = d_load_dc @ dc
+    # far field (fed a harmless pure translation where it is not used)
+    v_f = jnp.stack([jnp.where(near, 1.0, v[0]), jnp.where(near, 0.0, v[1])])
+    j_far = density * far_field_jacobian(coef, v_f, jnp.where(near, 0.0, omega))
+    moving = (speed > 0) | (omega != 0)
+    return jnp.where(moving, jnp.where(near, j_near, j_far), 0.0)
+
+
+@jax.custom_jvp
+def polygon_loads(verts, mass, coef, v, omega):
+    """:meth:`Polygon.unit_loads`: body-frame ``(int u_hat dm [kg, (2,)], int (r x
+    u_hat)_z dm [kg m])`` of the uniform polygon of ``mass`` with counter-clockwise
+    ``verts`` relative to its centroid (``coef``: its far-field coefficients).
+
+    Custom forward derivative: with respect to ``(v, omega)`` it is
+    :func:`_twist_jacobian`, computed from the primal values once for all tangents (a
+    slide's ``jacfwd`` pushes three through every load evaluation); tangents of
+    ``verts``, ``mass`` or ``coef`` go through the formulas by autodiff.  The rule is
+    linear in the tangents, so reverse mode transposes it."""
+    return _plain_loads(verts, mass, coef, v, omega)
+
+
+@functools.partial(polygon_loads.defjvp, symbolic_zeros=True)
+def _polygon_loads_jvp(primals, tangents):
+    verts, mass, coef, v, omega = primals
+    dverts, dmass, dcoef, dv, domega = tangents
+    zero = lambda t: isinstance(t, SymbolicZero)  # noqa: E731
+    force, torque = _plain_loads(verts, mass, coef, v, omega)
+    out = jnp.zeros(3, force.dtype)
+    if not (zero(dv) and zero(domega)):
+        dx = jnp.stack([jnp.zeros((), v.dtype) if zero(dv) else dv[0], jnp.zeros((), v.dtype) if zero(dv) else dv[1],
+                        jnp.zeros((), v.dtype) if zero(domega) else domega])
+        out = out + _twist_jacobian(verts, mass, coef, v, omega) @ dx
+    if not (zero(dverts) and zero(dmass) and zero(dcoef)):
+        inst = lambda t, p: jnp.zeros_like(p) if zero(t) else t  # noqa: E731
+        f_dot, t_dot = jax.jvp(lambda a, b, c: _plain_loads(a, b, c, v, omega), (verts, mass, coef),
+                               (inst(dverts, verts), inst(dmass, mass), inst(dcoef, coef)))[1]
+        out = out + jnp.concatenate([f_dot, t_dot[None]])
+    return (force, torque), (out[:2], out[2])
 
 
 def polygon(vertices, mass) -> Polygon:
