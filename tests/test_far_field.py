@@ -204,12 +204,12 @@ def test_analytic_load_jacobian_matches_autodiff_and_finite_differences(body):
     assert err.max() < 1e-10, (err.max(), np.asarray(x)[np.argmax(err)])
     # independent: central differences (step relative to the twist) at generic twists
     f = jax.jit(as_vec(polygon_loads))
-    for xi in np.asarray(x)[10:30]:
+    for i in range(10, 30):
+        xi = np.asarray(x)[i]
         h = 1e-6 * np.linalg.norm(xi)
         fd = np.stack([(np.asarray(f(jnp.asarray(xi + h * e))) - np.asarray(f(jnp.asarray(xi - h * e)))) / (2 * h)
                        for e in np.eye(3)], 1)
-        jn = np.asarray(jax.jacfwd(as_vec(polygon_loads))(jnp.asarray(xi)))
-        np.testing.assert_allclose(jn, fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
+        np.testing.assert_allclose(j_new[i], fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
     # the loads depend on the direction only: the Jacobian annihilates the twist
     np.testing.assert_allclose(np.einsum("nij,nj->ni", j_new, np.asarray(x)), 0.0,
                                atol=1e-9 * float(body.mass))

@@ -36,7 +36,8 @@ def _direct(body, twist, theta0):
 def test_matches_per_target_newton_for_any_lanes_and_order():
     targets, th, _ = _targets(SQUARE)
     ref = tj.solve_slide(SQUARE, SURF, targets, th, method="newton")
-    for lanes, order in ((2, np.arange(N)), (N, np.random.default_rng(1).permutation(N))):
+    # (one compiled program: other lane counts in the slow test of the other bodies)
+    for lanes, order in ((3, np.arange(N)), (3, np.random.default_rng(1).permutation(N))):
         res = tj.solve_slide_batch(SQUARE, SURF, targets[order], th[order], lanes=lanes)
         back = np.argsort(order)
         for field in ("status", "iterations", "evaluations"):

@@ -18,7 +18,7 @@ import jax.numpy as jnp
 __all__ = ["refill_lanes"]
 
 
-def refill_lanes(n: int, lanes: int, init, advance, result, out0, collect_at: int = 1):
+def refill_lanes(n: int, lanes: int, init, advance, result, out0, collect_at: int = 1, attend=None):
     """Run computations ``0 .. n-1`` (``n``, ``lanes`` static; ``1 <= lanes <= n``).
 
     ``init(i)`` -> the loop carry of computation ``i`` (traced index, clamped to
@@ -34,6 +34,12 @@ def refill_lanes(n: int, lanes: int, init, advance, result, out0, collect_at: in
     cheap iteration -- the 1-D tapping loop -- gains from collecting several at once; a
     costly one -- a slide -- from refilling at once).  A finished lane waits unchanged
     until then, so results do not depend on when it is collected.
+
+    ``attend(i, carry) -> (carry, finished)`` (optional) makes ``done`` a *pause*: at a
+    collection every paused lane is attended once -- a costly step the computation needs
+    only now and then, such as a Newton update after a slide -- and either goes on
+    (``finished`` False: the new carry runs again) or is collected.  The costly step is
+    then paid once per collection instead of in every pass.
     """
     batch = max(1, min(int(collect_at), lanes))
 
@@ -57,6 +63,11 @@ def refill_lanes(n: int, lanes: int, init, advance, result, out0, collect_at: in
         idx, carry, nxt, out = state
         _, carry, done, _ = jax.lax.while_loop(stepping, step, (idx, carry, jnp.zeros(idx.shape, bool),
                                                                  jnp.asarray(True)))
+        if attend is not None:  # the paused lanes take their costly step
+            attended, fin = jax.vmap(attend)(clamp(idx), carry)
+            carry = jax.tree_util.tree_map(
+                lambda a, c: jnp.where(done.reshape((-1,) + (1,) * (c.ndim - 1)), a, c), attended, carry)
+            done = done & fin
         finished = (idx < n) & done
         res = jax.vmap(result)(clamp(idx), carry)
         where = jnp.where(finished, idx, n)  # out of range: dropped

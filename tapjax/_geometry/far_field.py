@@ -105,7 +105,9 @@ def far_field_coefficients(moments):
 def _horner2(c, xi, eta):
     """``sum_pq c[..., p, q] xi^p eta^q`` for every row of ``c`` at once (Horner in
     ``eta`` on the coefficient rows, then in ``xi``): about ``2K`` array operations, so
-    the compiled program stays small under ``vmap`` and ``jacfwd``."""
+    the compiled program stays small under ``vmap`` and ``jacfwd``.  (Skipping the
+    square array's exact zeros, ``p + q > K``, takes ``K^2/2`` smaller operations
+    instead; measured slower inside the integrators' loops.)"""
     order = c.shape[-1] - 1
     acc = c[..., order]
     for q in range(order - 1, -1, -1):

@@ -5,12 +5,14 @@ Newton shooting (section 2.2.1) on a batch of targets under ``jax.vmap`` runs un
 longest slide of the batch: a target whose line search keeps failing stalls all the
 others.  :func:`solve_slide_batch` instead runs ``lanes`` solves at a time in one loop
 whose every pass makes **one integration step** (with its three forward tangents) in
-each lane.  A lane whose slide has come to rest makes its Newton bookkeeping there and
-then -- accept or halve the step, test the tolerance, solve for the next step -- and
-starts its next slide; a lane whose solve has finished writes its result and takes the
-next target of the batch (:func:`tapjax._core.lanes.refill_lanes`).  The batch then
-costs about ``N x mean steps per solve / lanes`` passes, and a hard target occupies only
-its own lane, for at most ``max_evaluations`` slides.
+each lane.  A lane whose slide has come to rest pauses; once an eighth of the lanes
+have paused, each makes its Newton bookkeeping -- accept or halve the step, test the
+tolerance, solve for the next step -- and starts its next slide, and a lane whose solve
+has finished writes its result and takes the next target of the batch
+(:func:`tapjax._core.lanes.refill_lanes` with ``attend``; the bookkeeping, costly beside
+one step, is paid once per collection, not in every pass).  The batch then costs about
+``N x mean steps per solve / lanes`` passes, and a hard target occupies only its own
+lane, for at most ``max_evaluations`` slides.
 
 Each solve makes exactly the iterations of :func:`tapjax.solve_slide` with
 ``method="newton"`` (the equivalent-disk start, the same damped Newton with its
@@ -41,6 +43,9 @@ from .targets import check_target, tolerance_met
 __all__ = ["solve_slide_batch", "MAX_HALVINGS"]
 
 MAX_HALVINGS = 8  # line-search halvings per Newton iteration (as in :func:`tapjax._core.roots.damped_newton`)
+# the Newton bookkeeping is made once an eighth of the lanes have ended their slides (an
+# ended lane waits unchanged until then: the results do not depend on it)
+COLLECT_FRACTION = 8
 
 
 def _split(tree):
@@ -138,21 +143,26 @@ def _solve_lanes(body, surface, targets, thetas, sopts, opts, lanes, max_evaluat
         return dict(z=z0, f=jnp.full((3,), jnp.inf, dtype), jac=jnp.eye(3, dtype=dtype), ok=jnp.asarray(False),
                     status=jnp.asarray(0, jnp.int32), it=jnp.asarray(0), ev=jnp.asarray(0), tries=jnp.asarray(0),
                     lam=jnp.ones((), dtype), step=jnp.zeros(3, dtype), n0=jnp.asarray(jnp.inf, dtype),
-                    zt=z0, c=c, dfl=dfl, done=jnp.asarray(False))
+                    zt=z0, c=c, dfl=dfl)
 
     def advance(i, s):
+        """One integration step (with its tangents) where the lane's slide is running;
+        ``done``: the slide has come to rest (the lane pauses for :func:`attend`)."""
         ln = lane(i)
         st = ln.stepper(s["zt"])[2]
-        run = st.running(s["c"]) & ~s["done"]
+        run = st.running(s["c"])
         c1, dfl1 = ln.slide_step(s["zt"], s["c"], s["dfl"])
         keep = lambda a, b: jax.tree_util.tree_map(lambda x, y: jnp.where(run, x, y), a, b)  # noqa: E731
-        c, dfl = keep(c1, s["c"]), keep(dfl1, s["dfl"])
-        ended = ~st.running(c) & ~s["done"]  # this lane's slide has just come to rest
+        s = dict(s, c=keep(c1, s["c"]), dfl=keep(dfl1, s["dfl"]))
+        return s, ~st.running(s["c"])
 
-        # Newton bookkeeping where the slide has ended (a pass of damped_newton's line
-        # search: accept the trial point or halve the step; at the end of an iteration
-        # test the tolerance and solve for the next step)
-        ft, jt, okt, stt = ln.slide_value(s["zt"], c, dfl)
+    def attend(i, s):
+        """Newton bookkeeping once the lane's slide has ended (a pass of damped_newton's
+        line search: accept the trial point or halve the step; at the end of an
+        iteration test the tolerance and solve for the next step), then the next slide
+        -- or ``finished``."""
+        ln = lane(i)
+        ft, jt, okt, stt = ln.slide_value(s["zt"], s["c"], s["dfl"])
         first = s["it"] == 0
         tries = s["tries"] + 1
         ev = s["ev"] + 1
@@ -174,32 +184,26 @@ def _solve_lanes(body, surface, targets, thetas, sopts, opts, lanes, max_evaluat
         zt_next = jnp.where(new_iter, z, s["z"]) + lam_next * step_next
         c_new, dfl_new = ln.slide_start(zt_next)
 
-        def upd(old, new):
-            return jnp.where(ended, new, old)
-
         def upd_over(old, new):
-            return jnp.where(ended & over, new, old)
+            return jnp.where(over, new, old)
 
-        restart = ended & ~finished
         s_new = dict(
             z=upd_over(s["z"], z), f=upd_over(s["f"], f), jac=upd_over(s["jac"], jac), ok=upd_over(s["ok"], ok),
-            status=upd_over(s["status"], status), it=upd_over(s["it"], it),
-            ev=upd(s["ev"], ev), tries=upd(s["tries"], jnp.where(over, 0, tries)),
-            lam=upd(s["lam"], lam_next), step=upd(s["step"], step_next),
-            n0=upd(s["n0"], jnp.where(new_iter, ln.norm(f, ok), s["n0"])),
-            zt=upd(s["zt"], zt_next),
-            c=jax.tree_util.tree_map(lambda a, b: jnp.where(restart, a, b), c_new, c),
-            dfl=jax.tree_util.tree_map(lambda a, b: jnp.where(restart, a, b), dfl_new, dfl),
-            done=s["done"] | (ended & finished),
+            status=upd_over(s["status"], status), it=upd_over(s["it"], it), ev=ev,
+            tries=jnp.where(over, 0, tries), lam=lam_next, step=step_next,
+            n0=jnp.where(new_iter, ln.norm(f, ok), s["n0"]), zt=zt_next,
+            c=jax.tree_util.tree_map(lambda a, b: jnp.where(finished, b, a), c_new, s["c"]),
+            dfl=jax.tree_util.tree_map(lambda a, b: jnp.where(finished, b, a), dfl_new, s["dfl"]),
         )
-        return s_new, s_new["done"]
+        return s_new, finished
 
     def result(i, s):
         return (s["z"], s["f"], s["status"], s["it"] - 1, s["ev"])
 
     out0 = (jnp.full((n, 3), jnp.nan, dtype), jnp.full((n, 3), jnp.nan, dtype), jnp.zeros((n,), jnp.int32),
             jnp.zeros((n,), jnp.int32), jnp.zeros((n,), jnp.int32))
-    twist, resid, status, it, ev = refill_lanes(n, lanes, init, advance, result, out0)
+    twist, resid, status, it, ev = refill_lanes(n, lanes, init, advance, result, out0,
+                                                collect_at=max(1, lanes // COLLECT_FRACTION), attend=attend)
     return sg(twist), sg(resid), status, it, ev
 
 
