@@ -265,8 +265,9 @@ def inverse_general(quick):
         ev = np.asarray(res.evaluations)
         print(f"INV {name}: {len(c)} targets ({int((~ok).sum())} forward slides not converged, left out) in "
               f"{t:.2f} s -> {len(c) / t:,.1f} solves/s (with compilation {t_first:.1f} s); converged "
-              f"{100 * c.mean():.1f}%; max residual of converged (tight direct slide) {float(np.max(err[c])):.1e} "
-              f"({float(np.max(rel[c])):.1e} relative); "
+              f"{100 * c.mean():.1f}%; max residual of converged (tight direct slide) "
+              f"{float(np.max(err[c])) if c.any() else np.nan:.1e} "
+              f"({float(np.max(rel[c])) if c.any() else np.nan:.1e} relative); "
               f"iterations mean {float(np.mean(np.asarray(res.iterations))):.2f}, slides per target mean "
               f"{ev.mean():.2f} max {ev.max()}")
         print(f"INV {name} baseline solve_slide (auto: practical then Newton, jit(vmap)) on {n_base}: "

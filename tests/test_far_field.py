@@ -178,6 +178,8 @@ def _mixed_twists(body, n, seed):
     x = np.stack([np.cos(phi) * beta * r * np.abs(w), np.sin(phi) * beta * r * np.abs(w), w], 1)
     x[:4] = [[0.8, -0.3, 0.0], [0.0, 0.0, 5.0], [1e-150, 2e-150, 1e-152], [-2.0, 1.0, -1e-9]]
     x[4] = [8.0 * r * 3.0, 0.0, 3.0]  # the ICR on the switch radius
+    x[5] = [1e-170, 0.0, 0.0]  # a tiny pure translation (an underflowing |v|^2)
+    x[6] = [1e-170, -3e-171, 1e-169]  # tiny, ICR near
     return jnp.asarray(x)
 
 
@@ -196,11 +198,26 @@ def test_analytic_load_jacobian_matches_autodiff_and_finite_differences(body):
 
     x = _mixed_twists(body, 400, seed=7)
     j_new = np.asarray(jax.jit(jax.vmap(jax.jacfwd(as_vec(polygon_loads))))(x))
-    j_ad = np.asarray(jax.jit(jax.vmap(jax.jacfwd(as_vec(_plain_loads))))(x))
+    j_ad = np.array(jax.jit(jax.vmap(jax.jacfwd(as_vec(_plain_loads))))(x))
     assert np.all(np.isfinite(j_new))
+    # where plain autodiff overflows (tiny twists: 1/omega^2 terms), the reference is the
+    # autodiff Jacobian at the unit twist, scaled: the loads depend on the direction only,
+    # so J(x) = J(x/|x|)/|x|
+    bad = ~np.all(np.isfinite(j_ad), axis=(1, 2))
+    assert bad.sum() <= 2 and not bad[7:].any()
+    xb = np.asarray(x)[bad]
+    big = np.max(np.abs(xb), axis=1, keepdims=True)
+    size = big * np.linalg.norm(xb / big, axis=1, keepdims=True)  # (no underflowing squares)
+    j_unit = np.asarray(jax.vmap(jax.jacfwd(as_vec(_plain_loads)))(jnp.asarray(xb / size)))
+    j_ad[bad] = j_unit / size[:, :, None]
     # scale: the loads' own size over the twist's (they depend on its direction only)
-    scale = float(body.mass) / np.linalg.norm(np.asarray(x) * np.array([1.0, 1.0, float(body.extent)]), axis=1)
-    err = np.max(np.abs(j_new - j_ad), axis=(1, 2)) / (scale * np.maximum(1.0, float(body.extent)))
+    ext = float(body.extent)
+    xs = np.asarray(x) * np.array([1.0, 1.0, ext])
+    big = np.max(np.abs(xs), axis=1, keepdims=True)
+    scale = float(body.mass) / (big[:, 0] * np.linalg.norm(xs / big, axis=1))
+    # rows: force [kg] and torque [kg m]; columns: velocity and spin (times the extent)
+    units = np.array([1.0, 1.0, ext])[:, None] * np.array([1.0, 1.0, 1.0 / ext])[None, :]
+    err = np.max(np.abs(j_new - j_ad) / units, axis=(1, 2)) / scale
     assert err.max() < 1e-10, (err.max(), np.asarray(x)[np.argmax(err)])
     # independent: central differences (step relative to the twist) at generic twists
     f = jax.jit(as_vec(polygon_loads))
@@ -213,7 +230,12 @@ def test_analytic_load_jacobian_matches_autodiff_and_finite_differences(body):
     # the loads depend on the direction only: the Jacobian annihilates the twist
     np.testing.assert_allclose(np.einsum("nij,nj->ni", j_new, np.asarray(x)), 0.0,
                                atol=1e-9 * float(body.mass))
-    # reverse mode transposes the rule; tangents of the body go through the formulas
+    # reverse mode transposes the rule (twist) ...
+    for xi in x[10:14]:
+        gx = jax.grad(lambda xx: jnp.dot(as_vec(polygon_loads)(xx), jnp.array([1.0, -2.0, 30.0])))(xi)
+        gx0 = jax.grad(lambda xx: jnp.dot(as_vec(_plain_loads)(xx), jnp.array([1.0, -2.0, 30.0])))(xi)
+        np.testing.assert_allclose(np.asarray(gx), np.asarray(gx0), rtol=1e-9, atol=1e-12 * np.abs(gx0).max())
+    # ... and tangents of the body go through the formulas
     g = jax.grad(lambda m, xx: polygon_loads(args[0], m, args[2], xx[:2], xx[2])[1])(args[1], x[12])
     g0 = jax.grad(lambda m, xx: _plain_loads(args[0], m, args[2], xx[:2], xx[2])[1])(args[1], x[12])
     np.testing.assert_allclose(float(g), float(g0), rtol=1e-12)

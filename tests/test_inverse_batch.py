@@ -97,13 +97,51 @@ def test_bad_input_is_rejected_clearly():
     assert bool(np.all(np.asarray(res.converged)[[0, 2, 3, 4, 5]]))
 
 
-def test_axisymmetric_bodies_use_the_ratio_method():
+def test_axisymmetric_bodies_round_trip():
+    """Disks go to the ratio method: checked by independent tight slides of the twists."""
     disk = tj.disk(0.05, 0.1)
     targets = jnp.array([[0.2, 0.1, 3.0], [0.0, 0.0, -2.0], [0.3, 0.0, 0.0]])
     res = tj.solve_slide_batch(disk, SURF, targets)
-    ref = tj.solve_slide(disk, SURF, targets)
-    np.testing.assert_array_equal(np.asarray(res.twist0), np.asarray(ref.twist0))
     assert bool(np.all(np.asarray(res.converged)))
+    d = _direct(disk, res.twist0, jnp.zeros(3))
+    assert np.max(np.abs(d - np.asarray(targets))) <= 1e-8
+    with pytest.raises(ValueError, match="max_evaluations"):
+        tj.solve_slide_batch(disk, SURF, targets, max_evaluations=True)
+
+
+def test_refill_lanes_attend_matches_a_plain_loop_for_any_lanes_and_collection():
+    """The lane loop with pauses (what solve_slide_batch runs on) against a Python loop:
+    computation i runs P_i phases of L(i, phase) passes, attended between phases."""
+    from tapjax._core.lanes import refill_lanes
+
+    n = 11
+
+    def length(i, phase):
+        return 1 + (3 * i + 5 * phase) % 7
+
+    def phases(i):
+        return 1 + i % 4
+
+    expected = [sum(length(i, p) * (i + 1) * (p + 1) for p in range(phases(i))) for i in range(n)]
+
+    def init(i):
+        return (jnp.asarray(0), jnp.asarray(0), jnp.asarray(0))
+
+    def advance(i, c):
+        k, phase, acc = c
+        run = k < length(i, phase)
+        k, acc = jnp.where(run, k + 1, k), jnp.where(run, acc + (i + 1) * (phase + 1), acc)
+        return (k, phase, acc), k >= length(i, phase)
+
+    def attend(i, c):
+        k, phase, acc = c
+        return (jnp.zeros_like(k), phase + 1, acc), phase + 1 >= phases(i)
+
+    for lanes in (1, 3, 8):
+        for collect_at in (1, 2, 5):
+            out = jax.jit(lambda: refill_lanes(n, lanes, init, advance, lambda i, c: c[2], jnp.zeros(n, int),
+                                               collect_at=collect_at, attend=attend))()
+            np.testing.assert_array_equal(np.asarray(out), expected)
 
 
 @pytest.mark.slow  # compiles the implicit derivative through the lanes (~30 s)
@@ -132,3 +170,17 @@ def test_other_bodies_match_per_target_newton(body):
     c = np.asarray(res.converged)
     d = _direct(body, res.twist0, th)
     assert np.max(np.abs(d - np.asarray(targets))[c]) <= 1e-7
+
+
+@pytest.mark.slow  # 18 targets in 16 lanes: paused lanes wait for a collection of two (~25 s)
+def test_many_lanes_with_collections_match_per_target_newton():
+    rng = np.random.default_rng(5)
+    v, a, w = rng.uniform(0.2, 1.8, 18), rng.uniform(-np.pi, np.pi, 18), rng.uniform(-25.0, 25.0, 18)
+    tw = jnp.asarray(np.stack([v * np.cos(a), v * np.sin(a), w], 1))
+    th = jnp.asarray(rng.uniform(-np.pi, np.pi, 18))
+    targets = tj.slide(SQUARE, SURF, tw, th).displacement
+    res = tj.solve_slide_batch(SQUARE, SURF, targets, th, lanes=16)
+    ref = tj.solve_slide(SQUARE, SURF, targets, th, method="newton")
+    np.testing.assert_array_equal(np.asarray(res.status), np.asarray(ref.status))
+    np.testing.assert_array_equal(np.asarray(res.evaluations), np.asarray(ref.evaluations))
+    np.testing.assert_allclose(np.asarray(res.twist0), np.asarray(ref.twist0), rtol=1e-10, atol=1e-12)

@@ -24,7 +24,11 @@ from jax.custom_derivatives import SymbolicZero
 
 from .safe_math import safe_norm
 
-__all__ = ["bisect", "safeguarded_newton", "illinois", "damped_newton", "crossing_step", "implicit_root"]
+__all__ = ["bisect", "safeguarded_newton", "illinois", "damped_newton", "crossing_step", "implicit_root",
+           "LINE_SEARCH_HALVINGS", "ARMIJO"]
+
+LINE_SEARCH_HALVINGS = 8  # damped Newton: trial steps per iteration (1, 1/2, ... 1/128)
+ARMIJO = 1e-4  # damped Newton: sufficient decrease |F(z + lam s)| < (1 - ARMIJO lam) |F(z)|
 
 
 def bisect(below, lo, hi, steps):
@@ -99,7 +103,7 @@ def illinois(g_aux, lo, hi, g_lo, g_hi, max_iter, xtol, aux0):
     return c[4], c[6]
 
 
-def damped_newton(fun, z0, scale, accept, max_iter, aux0, max_halvings=8):
+def damped_newton(fun, z0, scale, accept, max_iter, aux0, max_halvings=LINE_SEARCH_HALVINGS):
     """Damped Newton on ``fun(z) -> (F, aux)`` (``F`` of the size of ``z``; ``aux`` a
     pytree whose ``aux["ok"]`` says whether ``F`` can be trusted) with the Jacobian by
     ``jax.jacfwd`` and a backtracking line search on ``|F * scale|``.
@@ -144,7 +148,7 @@ def damped_newton(fun, z0, scale, accept, max_iter, aux0, max_halvings=8):
             lam, _, _, _, _, tries, _ = s
             zt = z + lam * step
             ft, jt, auxt = value_and_jac(zt)
-            good = first | (norm(ft, auxt) < (1.0 - 1e-4 * lam) * n0)
+            good = first | (norm(ft, auxt) < (1.0 - ARMIJO * lam) * n0)
             return lam * 0.5, zt, ft, jt, auxt, tries + 1, good
 
         s0 = (jnp.ones((), z.dtype), z, f, jac, aux, jnp.asarray(0), jnp.asarray(False))

@@ -36,7 +36,7 @@ from jax.custom_derivatives import SymbolicZero
 
 from .._core.pytree import pytree_dataclass, set_fields
 from .._core.quadrature import gauss_legendre_01
-from .._core.safe_math import cross2, perp, safe_sqrt, safe_unit
+from .._core.safe_math import cross2, perp, safe_hypot, safe_sqrt, safe_unit
 from .._core.validation import concrete, points_array, scalar
 from .body import Body, uniform_region_loads
 from .far_field import (FAR_ORDER, FAR_RATIO, far_field_coefficients, far_field_jacobian, far_field_loads,
@@ -332,7 +332,8 @@ def _twist_jacobian(verts, mass, coef, v, omega):
     area = 0.5 * jnp.sum(cross2(verts, jnp.roll(verts, -1, axis=0)))
     extent = jnp.sqrt(jnp.max(jnp.sum(verts**2, axis=-1)))
     density = mass / area
-    speed = jnp.sqrt(v[0] * v[0] + v[1] * v[1])
+    # (the same operations as uniform_region_loads: the compiler shares them with the value)
+    speed = safe_hypot(v[0], v[1])
     near = (speed <= FAR_RATIO * extent * jnp.abs(omega)) & (omega != 0)
     vx, vy = jnp.where(near, v[0], 0.0), jnp.where(near, v[1], 0.0)
     w_n = jnp.where(near, omega, 1.0)
@@ -340,8 +341,8 @@ def _twist_jacobian(verts, mass, coef, v, omega):
     iv, _, div = _closed_form(verts, c, with_jacobian=True)
     sgn = jnp.sign(w_n)
     d_load_dc = density * sgn * jnp.stack([-div[1], div[0], div.T @ c])  # (3, 2): fx, fy, torque wrt c
-    dc = jnp.stack([jnp.stack([jnp.zeros((), dtype), -1.0 / w_n, vy / (w_n * w_n)]),
-                    jnp.stack([1.0 / w_n, jnp.zeros((), dtype), -vx / (w_n * w_n)])])  # (2, 3)
+    dc = jnp.stack([jnp.stack([jnp.zeros((), dtype), -1.0 / w_n, -c[0] / w_n]),
+                    jnp.stack([1.0 / w_n, jnp.zeros((), dtype), -c[1] / w_n])])  # (2, 3): dc/domega = -c/omega
     j_near = d_load_dc @ dc
     # far field (fed a harmless pure translation where it is not used)
     v_f = jnp.stack([jnp.where(near, 1.0, v[0]), jnp.where(near, 0.0, v[1])])

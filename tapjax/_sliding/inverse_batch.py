@@ -31,9 +31,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._core.lanes import refill_lanes
+from .._core.roots import ARMIJO, LINE_SEARCH_HALVINGS
 from .._core.safe_math import safe_norm
 from .._core.status import RESULTS, check_status
-from .._core.validation import check_finite
+from .._core.validation import check_finite, concrete
 from .._geometry.body import check_body
 from .integrator import DEFAULT_MAX_STEPS, DEFAULT_RTOL, DEFAULT_S_MAX, SlideOptions, Stepper, lane_problem, lane_result
 from .inverse import SolveOptions, _disk_guess, _finish, _weights, solve_slide
@@ -42,7 +43,7 @@ from .targets import check_target, tolerance_met
 
 __all__ = ["solve_slide_batch", "MAX_HALVINGS"]
 
-MAX_HALVINGS = 8  # line-search halvings per Newton iteration (as in :func:`tapjax._core.roots.damped_newton`)
+MAX_HALVINGS = LINE_SEARCH_HALVINGS  # trial steps per Newton iteration (those of damped_newton)
 # the Newton bookkeeping is made once an eighth of the lanes have ended their slides (an
 # ended lane waits unchanged until then: the results do not depend on it)
 COLLECT_FRACTION = 8
@@ -143,7 +144,7 @@ def _solve_lanes(body, surface, targets, thetas, sopts, opts, lanes, max_evaluat
         return dict(z=z0, f=jnp.full((3,), jnp.inf, dtype), jac=jnp.eye(3, dtype=dtype), ok=jnp.asarray(False),
                     status=jnp.asarray(0, jnp.int32), it=jnp.asarray(0), ev=jnp.asarray(0), tries=jnp.asarray(0),
                     lam=jnp.ones((), dtype), step=jnp.zeros(3, dtype), n0=jnp.asarray(jnp.inf, dtype),
-                    zt=z0, c=c, dfl=dfl)
+                    zt=z0, c=c, dfl=dfl, cut=jnp.asarray(False))
 
     def advance(i, s):
         """One integration step (with its tangents) where the lane's slide is running;
@@ -166,7 +167,7 @@ def _solve_lanes(body, surface, targets, thetas, sopts, opts, lanes, max_evaluat
         first = s["it"] == 0
         tries = s["tries"] + 1
         ev = s["ev"] + 1
-        good = first | (ln.norm(ft, okt) < (1.0 - 1e-4 * s["lam"]) * s["n0"])
+        good = first | (ln.norm(ft, okt) < (1.0 - ARMIJO * s["lam"]) * s["n0"])
         over = good | (tries >= MAX_HALVINGS)  # this Newton iteration is over
         pick = lambda new, old: jnp.where(good, new, old)  # noqa: E731
         z, f, jac = pick(s["zt"], s["z"]), pick(ft, s["f"]), pick(jt, s["jac"])
@@ -177,6 +178,8 @@ def _solve_lanes(body, surface, targets, thetas, sopts, opts, lanes, max_evaluat
         new_iter = over & more
         halving = ~over & budget
         finished = ~new_iter & ~halving
+        # stopped by the budget, not by the solve's own end (tolerance, stall, max_iter)
+        cut = finished & ~budget & (~over | (good & ~ln.accept(f, ok) & (it <= sopts.max_iter)))
         step = jnp.linalg.solve(jac, -f)
         step = jnp.where(jnp.all(jnp.isfinite(step)), step, jnp.zeros_like(step))
         lam_next = jnp.where(new_iter, 1.0, s["lam"] * 0.5)
@@ -192,29 +195,30 @@ def _solve_lanes(body, surface, targets, thetas, sopts, opts, lanes, max_evaluat
             status=upd_over(s["status"], status), it=upd_over(s["it"], it), ev=ev,
             tries=jnp.where(over, 0, tries), lam=lam_next, step=step_next,
             n0=jnp.where(new_iter, ln.norm(f, ok), s["n0"]), zt=zt_next,
+            cut=cut,
             c=jax.tree_util.tree_map(lambda a, b: jnp.where(finished, b, a), c_new, s["c"]),
             dfl=jax.tree_util.tree_map(lambda a, b: jnp.where(finished, b, a), dfl_new, s["dfl"]),
         )
         return s_new, finished
 
     def result(i, s):
-        return (s["z"], s["f"], s["status"], s["it"] - 1, s["ev"])
+        return (s["z"], s["f"], s["status"], s["it"] - 1, s["ev"], s["cut"])
 
     out0 = (jnp.full((n, 3), jnp.nan, dtype), jnp.full((n, 3), jnp.nan, dtype), jnp.zeros((n,), jnp.int32),
-            jnp.zeros((n,), jnp.int32), jnp.zeros((n,), jnp.int32))
-    twist, resid, status, it, ev = refill_lanes(n, lanes, init, advance, result, out0,
+            jnp.zeros((n,), jnp.int32), jnp.zeros((n,), jnp.int32), jnp.zeros((n,), bool))
+    twist, resid, status, it, ev, cut = refill_lanes(n, lanes, init, advance, result, out0,
                                                 collect_at=max(1, lanes // COLLECT_FRACTION), attend=attend)
-    return sg(twist), sg(resid), status, it, ev
+    return sg(twist), sg(resid), status, it, ev, cut
 
 
 def _solve_batch(body, surface, targets, thetas, sopts, opts, lanes, max_evaluations):
     sg = jax.lax.stop_gradient
-    twist, resid, status, it, ev = _solve_lanes(sg(body), sg(surface), sg(targets), sg(thetas), sopts, opts, lanes,
-                                                max_evaluations)
+    twist, resid, status, it, ev, cut = _solve_lanes(sg(body), sg(surface), sg(targets), sg(thetas), sopts, opts,
+                                                     lanes, max_evaluations)
     res = jax.vmap(lambda t, th, w, r, s, i, e: _finish(body, surface, t, th, w, i, e, sopts, opts, (r, s)))(
         targets, thetas, twist, resid, status, it, ev)
-    # a target that spent its evaluations without meeting the tolerance ran out of work
-    spent = (res.status == RESULTS.not_converged) & (ev >= max_evaluations)
+    # a target whose solve the budget stopped (not its own end) ran out of work
+    spent = (res.status == RESULTS.not_converged) & cut
     return res.replace(status=jnp.where(spent, RESULTS.max_steps, res.status).astype(res.status.dtype))
 
 
@@ -238,20 +242,27 @@ def solve_slide_batch(body, surface, displacements, theta0=0.0, *, lanes: int = 
         the order of the batch).
     tol, max_iter, rtol, max_steps, s_max : as for :func:`tapjax.solve_slide` (traced).
     max_evaluations : the most slides (each with its Jacobian) one target may spend,
-        line-search tries included (traced): it bounds the work of a hard target, which
-        then ends with status ``max_steps`` (or ``not_converged`` when its line search
-        failed) instead of holding its lane.
+        line-search tries included (traced scalar integer >= 1): it bounds the work of a
+        hard target, which then ends with status ``max_steps`` instead of holding its
+        lane while the rest of the batch has finished.  (``solve_slide`` may spend up to
+        ``1 + 8 max_iter``; a target that needs more than ``max_evaluations`` is the one
+        case where the two differ.)
     throw : raise ``RuntimeError`` when a target was not reached.
 
     For disks, rings and annuli this is :func:`tapjax.solve_slide` (the ratio method,
-    already one monotone solve per target); other bodies run the lane-refilling Newton
-    of the module docstring -- the iterations of ``solve_slide(..., method="newton")``.
+    already one monotone solve per target; ``lanes`` and ``max_evaluations`` are then
+    checked but unused); other bodies run the lane-refilling Newton of the module
+    docstring -- the iterations of ``solve_slide(..., method="newton")`` wherever those
+    need at most ``max_evaluations`` slides.
 
     Returns
     -------
     :class:`tapjax.SolveResult` with leading dimension ``N``; ``converged`` only where the
-    slide from ``twist0`` meets the tolerance.  Works under ``jit``; derivatives of
-    ``twist0`` (``jvp``/``jacfwd``/``grad``) by the implicit function theorem.
+    slide from ``twist0`` meets the tolerance (``not_converged``: the line search
+    stalled; ``max_steps``: ``max_iter`` or ``max_evaluations`` ran out; traced
+    non-finite targets: ``invalid_input`` and NaN twists).  Works under ``jit``;
+    derivatives of ``twist0`` (``jvp``/``jacfwd``/``grad``) by the implicit function
+    theorem.
     """
     check_body(body)
     check_surface(surface)
@@ -265,14 +276,26 @@ def solve_slide_batch(body, surface, displacements, theta0=0.0, *, lanes: int = 
     theta0 = jnp.broadcast_to(theta0, targets.shape[:1])
     if isinstance(lanes, bool) or not isinstance(lanes, (int, np.integer)) or lanes < 1:
         raise ValueError(f"lanes must be an integer >= 1, got {lanes!r}")
+    max_ev = _check_budget(max_evaluations)
     if body.is_axisymmetric:
         return solve_slide(body, surface, targets, theta0, tol=tol, max_iter=max_iter, rtol=rtol,
                            max_steps=max_steps, s_max=s_max, throw=throw)
     sopts, opts = SolveOptions(tol, max_iter), SlideOptions(rtol, max_steps, s_max)
-    max_ev = jnp.asarray(max_evaluations)
-    if not isinstance(max_ev, jax.core.Tracer) and not (max_ev.ndim == 0 and float(max_ev) >= 1
-                                                          and float(max_ev) == int(max_ev)):
-        raise ValueError(f"max_evaluations must be an integer >= 1, got {max_evaluations!r}")
-    res = _solve_batch_jit(body, surface, targets, theta0, sopts, opts, int(lanes), max_ev.astype(jnp.int32))
+    res = _solve_batch_jit(body, surface, targets, theta0, sopts, opts, int(lanes), max_ev)
     check_status(res.status, throw, "solve_slide_batch did not reach its target")
     return res
+
+
+def _check_budget(max_evaluations):
+    """``max_evaluations`` as an int32 scalar (traced values: clipped to ``>= 1``)."""
+    if isinstance(max_evaluations, (bool, np.bool_)):
+        raise ValueError(f"max_evaluations must be an integer >= 1, got {max_evaluations!r}")
+    c = concrete(max_evaluations) if not isinstance(max_evaluations, (int, float)) else np.asarray(max_evaluations)
+    if c is not None:
+        c = np.asarray(c)
+        if c.ndim != 0 or not np.isfinite(c) or c < 1 or c != np.floor(c) or c.dtype == bool:
+            raise ValueError(f"max_evaluations must be a scalar integer >= 1, got {max_evaluations!r}")
+        return jnp.asarray(min(int(c), 2**31 - 1), jnp.int32)
+    if jnp.ndim(max_evaluations) != 0:
+        raise ValueError(f"max_evaluations must be a scalar, got shape {jnp.shape(max_evaluations)}")
+    return jnp.maximum(jnp.asarray(max_evaluations).astype(jnp.int32), 1)
