@@ -118,22 +118,27 @@ def _horner2(c, xi, eta):
     return out
 
 
+def _direction(v, omega):
+    """``(moving, h_x, h_y, spin = omega/|v|, 1/|v|)`` of a body-frame twist, ``h = v/|v|``
+    (at rest: a harmless unit translation, so values and gradients stay finite).  Scaled
+    by the larger component (a constant for differentiation): neither ``|v|^2`` nor the
+    derivatives' ``|v|^2`` underflow for tiny velocities."""
+    moving = jnp.any(v != 0)
+    v = jnp.where(moving, v, jnp.array([1.0, 0.0], v.dtype))
+    omega = jnp.where(moving, omega, 0.0)
+    ms = jax.lax.stop_gradient(jnp.maximum(jnp.abs(v[0]), jnp.abs(v[1])))
+    sx, sy = v[0] / ms, v[1] / ms
+    norm = jnp.sqrt(sx * sx + sy * sy)
+    return moving, sx / norm, sy / norm, (omega / ms) / norm, (1.0 / ms) / norm
+
+
 def far_field_loads(coefficients, v, omega):
     """Per unit areal density: body-frame ``(int u_hat dA (2,), int (r x u_hat)_z dA)``
     for the centre-of-mass velocity ``v`` (body frame) and spin ``omega``, while
     the ICR is far (the caller keeps ``|omega| extent / |v| <= 1/FAR_RATIO``).
     ``coefficients`` from :func:`far_field_coefficients`.  Smooth in ``v`` and ``omega``,
     pure translation included; zero (with finite gradients) at ``v = 0``."""
-    moving = jnp.any(v != 0)
-    v = jnp.where(moving, v, jnp.array([1.0, 0.0], v.dtype))  # at rest: zero loads, finite gradients
-    omega = jnp.where(moving, omega, 0.0)
-    # scaled by the larger component (a constant for differentiation): neither |v|^2 nor
-    # the derivatives' |v|^2 underflow for tiny velocities
-    ms = jax.lax.stop_gradient(jnp.maximum(jnp.abs(v[0]), jnp.abs(v[1])))
-    sx, sy = v[0] / ms, v[1] / ms
-    norm = jnp.sqrt(sx * sx + sy * sy)
-    hx, hy = sx / norm, sy / norm
-    spin = (omega / ms) / norm
+    moving, hx, hy, spin, _ = _direction(v, omega)
     xi, eta = -spin * hy, -spin * hx
     s = _horner2(coefficients, xi, eta)  # (4,)
     force = jnp.stack([hx * s[0] - hy * s[1], hx * s[1] + hy * s[0]])
@@ -165,15 +170,7 @@ def far_field_jacobian(coefficients, v, omega):
     Horner pass, through ``h = v/|v|``, ``xi = -omega v_y/|v|^2``, ``eta = -omega
     v_x/|v|^2`` (every factor written with ``spin = omega/|v|`` and ``1/|v|``, so nothing
     overflows for a tiny velocity that the far field serves).  Zero at ``v = 0``."""
-    moving = jnp.any(v != 0)
-    v = jnp.where(moving, v, jnp.array([1.0, 0.0], v.dtype))
-    omega = jnp.where(moving, omega, 0.0)
-    ms = jax.lax.stop_gradient(jnp.maximum(jnp.abs(v[0]), jnp.abs(v[1])))
-    sx, sy = v[0] / ms, v[1] / ms
-    norm = jnp.sqrt(sx * sx + sy * sy)
-    hx, hy = sx / norm, sy / norm
-    spin = (omega / ms) / norm
-    inv_rho = (1.0 / ms) / norm
+    moving, hx, hy, spin, inv_rho = _direction(v, omega)
     s, s_xi, s_eta = _horner2_grad(coefficients, -spin * hy, -spin * hx)  # (4,) each
     zero = jnp.zeros_like(hx)
     dhx = inv_rho * jnp.stack([hy * hy, -hx * hy, zero])
