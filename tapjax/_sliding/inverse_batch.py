@@ -76,9 +76,9 @@ class _Lane:
         return valid, prob, Stepper(prob, self.opts)
 
     def slide_start(self, twist):
-        """The slide carry at ``twist`` and its (zero) tangents along the three twist axes."""
+        """The slide carry at ``twist`` and the tangents of its float state along the three
+        twist axes (the start depends on the twist through its unit direction ``n0``)."""
         c = self.stepper(twist)[2].init()
-        # the carry's start depends on the twist (the unit direction n0): its tangents
         dfl = jax.vmap(lambda e: jax.jvp(lambda w: _split(self.stepper(w)[2].init())[0], (twist,), (e,))[1])(
             jnp.eye(3, dtype=twist.dtype))
         return c, dfl
