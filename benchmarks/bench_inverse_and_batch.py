@@ -176,28 +176,39 @@ def p3(quick, base=None):
     n = 2000 if quick else 10000
     n_ref = 100 if quick else 300
     out = {}
+    inf = float("inf")
     for name, body in [("square", tj.rectangle(0.0762, 0.0762, 0.2051)), ("polygon", random_polygon())]:
         tw, th = nonaxisymmetric_twists(n)
         k = float(body.radius_of_gyration)
-        f = lambda t, h: tj.slide_batch(body, SURF, t, h, rtol=P3_RTOL, lanes=P3_LANES)  # noqa: E731
-        t = best_time(f, tw, th)
-        res = f(tw, th)
-        ref = np.asarray(tj.slide(body, SURF, tw[:n_ref], th[:n_ref], rtol=1e-12).displacement)
-        err, err_pos = weighted_err(np.asarray(res.displacement[:n_ref]), ref, k)
-        conv = float(np.mean(np.asarray(res.converged)))
+        ref_res = tj.slide(body, SURF, tw[:n_ref], th[:n_ref], rtol=1e-12)
+        ref, ref_dur = np.asarray(ref_res.displacement), np.asarray(ref_res.duration)
+        rates = {}
+        for mode, dr in (("final-pose", inf), ("with durations", None)):
+            f = lambda t, h, dr=dr: tj.slide_batch(body, SURF, t, h, rtol=P3_RTOL, lanes=P3_LANES,  # noqa: E731
+                                                   duration_rtol=dr)
+            t = best_time(f, tw, th)
+            res = f(tw, th)
+            err, err_pos = weighted_err(np.asarray(res.displacement[:n_ref]), ref, k)
+            err_dur = float(np.max(np.abs(np.asarray(res.duration[:n_ref]) / ref_dur - 1.0)))
+            conv = float(np.mean(np.asarray(res.converged)))
+            steps = float(np.mean(np.asarray(res.steps)))
+            rates[mode] = n / t
+            print(f"P3 {name} forward slides, {mode} (rtol {P3_RTOL:g}, duration_rtol {dr}, slide_batch lanes "
+                  f"{P3_LANES}, {jax.local_device_count()} device(s)): {n} in {t:.2f} s -> {n / t:,.0f} slides/s, "
+                  f"converged {100 * conv:.1f}%, {steps:.1f} accepted steps per slide; max rel. error {err:.1e} "
+                  f"(|(dx, dy, k dtheta)|; translation alone {err_pos:.1e}), duration {err_dur:.1e}, against "
+                  f"rtol 1e-12 (target >= 10,000/s at <= 1e-6)")
         vm = jax.jit(jax.vmap(lambda a, b: tj.slide(body, SURF, a, b, rtol=P3_RTOL).displacement))
         tv = best_time(vm, tw, th, repeat=1)
         nb = 500 if quick else 1000
         old = QuadraturePolygon(body.vertices, body.mass)
         vo = jax.jit(jax.vmap(lambda a, b: tj.slide(old, SURF, a, b, rtol=P3_RTOL).displacement))
         to = best_time(vo, tw[:nb], th[:nb], repeat=1)
-        out[name] = n / t
-        print(f"P3 {name} forward slides (rtol {P3_RTOL:g}, slide_batch lanes {P3_LANES}, {jax.local_device_count()} "
-              f"device(s)): {n} in {t:.2f} s -> {n / t:,.0f} slides/s, converged {100 * conv:.1f}%; max rel. error "
-              f"{err:.1e} (|(dx, dy, k dtheta)|; translation alone {err_pos:.1e}) against rtol 1e-12 "
-              f"(target >= 10,000/s at <= 1e-6)")
-        print(f"P3 {name} baselines, same run: jit(vmap(slide)) {n / tv:,.0f}/s -> lane refilling {tv / t:.2f}x; "
-              f"previous loads (256-point far-field rule) under jit(vmap) {nb / to:,.0f}/s -> {n / t / (nb / to):.1f}x"
+        out[name] = rates["final-pose"]
+        out[name + " with durations"] = rates["with durations"]
+        print(f"P3 {name} baselines, same run: jit(vmap(slide)) {n / tv:,.0f}/s -> lane refilling (with durations) "
+              f"{rates['with durations'] * tv / n:.2f}x; previous loads (256-point far-field rule) under jit(vmap) "
+              f"{nb / to:,.0f}/s -> {rates['with durations'] / (nb / to):.1f}x"
               + (f"; diffrax disk baseline {base:,.1f}/s" if base else ""))
     return out
 

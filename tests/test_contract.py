@@ -33,6 +33,9 @@ def test_status_codes_say_why():
         tj.slide(DISK, SURF, tw, rtol=0.0)
     with pytest.raises(ValueError, match="max_steps"):
         tj.slide(DISK, SURF, tw, max_steps=0)
+    for bad in (0.0, -1.0, float("nan"), [1e-6, 1e-6]):
+        with pytest.raises(ValueError, match="duration_rtol"):
+            tj.slide(DISK, SURF, tw, duration_rtol=bad)
     assert [RESULTS.message(c) for c in range(len(RESULTS.names))][0] == "converged"
     assert RESULTS.name(RESULTS.max_steps) == "max_steps"
 
@@ -57,7 +60,8 @@ def test_no_recompilation_when_tolerances_bounds_or_values_change():
     tw = jnp.array([0.8, 0.2, 15.0])
     tj.slide(DISK, SURF, tw)
     n = _direct_one._cache_size()
-    for kw in (dict(rtol=1e-8), dict(max_steps=1000), dict(s_max=12.0)):
+    for kw in (dict(rtol=1e-8), dict(max_steps=1000), dict(s_max=12.0), dict(duration_rtol=float("inf")),
+               dict(duration_rtol=1e-6)):
         tj.slide(DISK, SURF, tw, **kw)
     tj.slide(tj.disk(0.07, 0.3), tj.Surface(0.4, 9.8, 1.2), tw, 0.4)
     assert _direct_one._cache_size() == n

@@ -93,6 +93,28 @@ def test_polygon_against_solve_ivp(twist):
     assert float(r.duration) == pytest.approx(t_want, rel=1e-7)
 
 
+@pytest.mark.parametrize("twist", _random_twists(1, 2) + [np.array([1.5, -0.4, 2.0])])
+def test_final_pose_mode_against_solve_ivp(twist):
+    """``duration_rtol=inf`` stops once the displacement has settled: the displacement
+    keeps the direct integration's accuracy against the independent solve_ivp slide, in
+    fewer steps, and the duration stays within the documented ``rtol / u`` of the stop."""
+    body = tj.polygon([[0.0, 0.0], [0.06, -0.01], [0.07, 0.03], [0.02, 0.05]], 0.15)
+    want, t_want = _reference(body, S, twist, 0.4)
+    full = tj.slide(body, S, jnp.asarray(twist), 0.4)
+    fast = tj.slide(body, S, jnp.asarray(twist), 0.4, duration_rtol=float("inf"))
+    got = np.asarray(fast.displacement)
+    assert bool(fast.converged)
+    assert np.linalg.norm(got[:2] - want[:2]) / np.linalg.norm(want[:2]) < 1e-7
+    assert abs(got[2] - want[2]) / max(abs(want[2]), 1e-3) < 1e-7
+    assert int(fast.steps) < int(full.steps)
+    assert float(fast.duration) == pytest.approx(t_want, rel=1e-4)
+    assert float(full.duration) == pytest.approx(t_want, rel=1e-7)
+    # the batch loop takes the same steps (same stepper)
+    batch = tj.slide_batch(body, S, jnp.asarray(twist)[None], 0.4, duration_rtol=float("inf"))
+    np.testing.assert_allclose(np.asarray(batch.displacement[0]), got, rtol=1e-12, atol=1e-15)
+    assert int(batch.steps[0]) == int(fast.steps)
+
+
 def test_trajectory_scaling_and_symmetry():
     tw = jnp.array([0.7, 0.0, 12.0])
     d1 = tj.slide(DISK, S, tw).displacement

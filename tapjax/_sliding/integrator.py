@@ -22,13 +22,26 @@ the tap to 0 at rest; ``1 - u^2`` is the fraction of kinetic energy dissipated).
 The slide ends *exactly* at ``u = 0`` -- there is no event to locate, the integration
 interval is fixed, and the displacement, the duration and their derivatives are smooth
 functions of the inputs (no step-size jumps).  An adaptive Dormand-Prince 5(4)
-integrator runs from ``u = 1`` towards ``u = exp(-s_max)`` and what is left is
+integrator runs from ``u = 1`` towards ``u = exp(-s_max)`` (its step proposals scale with
+``u``: towards rest the direction approaches its limit like ``u^lambda``, a scale-free
+behaviour whose error depends on ``h/u``; proposing absolute steps there rejected every
+other step) and what is left is
 closed along the settled direction (the exact motion once the direction has converged:
-constant deceleration).  It stops earlier, at the first accepted step where the
-energy left (``u^2``) and the relative change the direction would still make
-(``u |dn/ds| = u^2 |dn/du|``, ``s = -log u``) are both below ``rtol``: the closure is
-then good to ``rtol`` and the slow last approach of the direction to its limit (about
-1.4 steps per e-fold of ``u``) is not integrated.  Pure translation and pure spin keep
+constant deceleration).  It stops earlier, in the tail (``u^2 <= sqrt(rtol)``), at the
+first accepted step where the closure's errors are below their tolerances, and the slow
+last approach of the direction to its limit is not integrated.  The bounds: with
+``s = -log u`` and ``q = n/p``, closing at ``s`` errs in the displacement by
+``r0^2 int_s^inf e^{-2s'} (q(s') - q(s)) ds'`` and in the duration by ``r0 int_s^inf
+e^{-s'} (1/p(s') - 1/p(s)) ds'``; for an approach ``q(s') = q* + g e^{-lambda (s' -
+s)}`` (``Re lambda >= 0``) these are ``r0^2 u^2 q'(s) / (2 + lambda)`` and ``r0 u
+(1/p)'(s) / (1 + lambda)`` -- at most ``u^2 |q'|/2`` and ``u |(1/p)'|`` of the
+displacement and time scales however slow the approach.  Both derivatives are of the
+order of ``|dn/ds|`` (taken as the largest over the step's stages), so the slide stops
+once ``u^2 |dn/ds| <= rtol`` (the displacement) and ``u |dn/ds| <= duration_rtol`` (the
+duration; by default ``rtol``).  A loose ``duration_rtol`` (e.g. ``inf``) ends the slide
+as soon as its *displacement* is settled: about a quarter fewer steps, for users who
+need the final pose only; the duration is then good to about ``rtol / u`` at the stop
+(``1e-5`` relative at ``rtol = 1e-8``).  Pure translation and pure spin keep
 ``n`` constant, the right-hand sides are then polynomials in ``u``, and the closed forms
 (``x_f = v0^2/(2 mu g)``, ``t_f = v0/(mu g)``, Eqs. 2.26-2.27) come out to rounding.
 
@@ -76,12 +89,14 @@ from .friction import world_wrench
 from .pivot import pivot_finish, pivot_state
 
 __all__ = ["SlideOptions", "slide_raw", "Problem", "Stepper", "integrate", "rest", "lane_problem", "lane_result",
-           "DEFAULT_RTOL", "DEFAULT_MAX_STEPS", "DEFAULT_S_MAX", "inputs_valid", "status_of", "rim_directions",
+           "DEFAULT_RTOL", "DEFAULT_MAX_STEPS", "DEFAULT_S_MAX", "FINAL_POSE",
+           "inputs_valid", "status_of", "rim_directions",
            "RIM_LANDING"]
 
 DEFAULT_RTOL = 1e-10
 DEFAULT_MAX_STEPS = 4096
 DEFAULT_S_MAX = 18.0
+FINAL_POSE = float("inf")  # duration_rtol of slides whose duration is not wanted (the inverse solvers)
 RIM_LANDING = 1e-11  # rad: steps end at most this far short of a rim direction
 RIM_FIRST_STEP = 1e-8  # the first step from a rim, relative to u
 RIM_NEAR = 0.05  # rad: a slide that starts this close to a rim direction starts with RIM_FIRST_STEP
@@ -98,14 +113,22 @@ class SlideOptions:
     s_max : the integration stops at the latest when the kinetic energy has fallen by
         ``exp(-2 s_max)`` (earlier once the direction has settled to ``rtol``, see the
         module docstring); the remainder is closed along the settled direction.
+    duration_rtol : tolerance of the duration's tail closure (``None``: ``rtol``; ``inf``:
+        stop as soon as the displacement is settled, the duration then good to about
+        ``rtol / u`` at the stop -- see the module docstring).  Positive.
     """
 
     rtol: jax.Array = DEFAULT_RTOL
     max_steps: jax.Array = DEFAULT_MAX_STEPS
     s_max: jax.Array = DEFAULT_S_MAX
+    duration_rtol: jax.Array = None
 
     def __post_init__(self):
         rtol, s_max = as_float(self.rtol), as_float(self.s_max)
+        duration_rtol = rtol if self.duration_rtol is None else as_float(self.duration_rtol)
+        c = concrete(duration_rtol)
+        if c is not None and not (jnp.ndim(duration_rtol) == 0 and float(c) > 0):
+            raise ValueError(f"duration_rtol must be a positive scalar (inf allowed) or None, got {c}")
         max_steps = jnp.asarray(self.max_steps)
         if not jnp.issubdtype(max_steps.dtype, jnp.integer):
             c = concrete(max_steps)
@@ -118,7 +141,7 @@ class SlideOptions:
             if c is not None and not (jnp.ndim(val) == 0 and bool(ok(float(c)))):
                 allowed = {"rtol": "in (0, 1)", "max_steps": ">= 1", "s_max": "in (0, 300]"}[name]
                 raise ValueError(f"{name} must be a scalar {allowed}, got {c}")
-        set_fields(self, rtol=rtol, max_steps=max_steps, s_max=s_max)
+        set_fields(self, rtol=rtol, max_steps=max_steps, s_max=s_max, duration_rtol=duration_rtol)
 
 
 def _accel(body, surface, k, n, theta):
@@ -187,8 +210,9 @@ class Problem:
         nn, a, p = jax.lax.optimization_barrier(_accel(self.body, self.surface, self.k, y[:3], self.theta0 + y[5]))
         r0, k = self.r0, self.k
         scale = r0 * r0 * u / p
-        return -jnp.stack([(a[0] / p + nn[0]) / u, (a[1] / p + nn[1]) / u, (a[2] / p + nn[2]) / u,
-                           scale * nn[0], scale * nn[1], scale * nn[2] / k, r0 / p]), p
+        return jax.lax.optimization_barrier(
+            (-jnp.stack([(a[0] / p + nn[0]) / u, (a[1] / p + nn[1]) / u, (a[2] / p + nn[2]) / u,
+                         scale * nn[0], scale * nn[1], scale * nn[2] / k, r0 / p]), p))
 
     def finish(self, y, p_end, tail):
         """Close the remaining speed fraction ``tail`` (the ``u`` where the integration
@@ -278,20 +302,27 @@ class Stepper:
             accept = accept & ~over
             h_new = jnp.where(over, jnp.minimum(h_land, jnp.where(en <= 1.0, h, h_new)), h_new)
             fresh = jnp.where(accept, prob.on_rim(y1) & ~prob.on_rim(y), fresh)
-        h_new = jax.lax.stop_gradient(jnp.where(prime, self.h0, h_new))
         u_new = jnp.where(accept, u - h, u)
         u_new = jnp.where(accept & (u - h - u_end <= 1e-12 * u_end), u_end, u_new)
+        # the step is controlled relative to u: after an accepted step the next starts at
+        # a smaller u, and towards rest (the direction's approach ~ u^lambda, scale-free
+        # in u) the error depends on h/u, so the proposal shrinks with u (without this
+        # every other step was rejected in the tail)
+        h_new = jnp.where(accept, h_new * (u_new / u), h_new)
+        h_new = jax.lax.stop_gradient(jnp.where(prime, self.h0, h_new))
         y_new = jnp.where(accept, y1, y)
         ps_step = jnp.where(prime, ps[6], ps)  # (the prime's stages all sit at the start)
         pmin = jnp.where(accept | prime, jnp.minimum(pmin, jnp.min(ps_step)), pmin)
         p_last = jnp.where(accept | prime, ps[6], ps[0])  # the last stage is at the new state
         k0 = jnp.where(accept | prime, ks[6], ks[0])
         piv_new, j_new = self.pivot_of(u_new, y_new)
-        # the settled-direction closure of what is left is good to rtol: the energy left
-        # is below rtol and so is the relative change u |dn/ds| = u^2 |dn/du| the direction
-        # would still make
+        # the settled-direction closure of what is left is good to its tolerances (module
+        # docstring): in the tail, u^2 |dn/ds| (displacement) and u |dn/ds| (duration),
+        # |dn/ds| = u |dn/du| bounded over the step's stages by its start u
         u2 = u_new * u_new
-        settled = jax.lax.stop_gradient(accept & (u2 <= rtol) & (u2 * jnp.max(jnp.abs(k0[:3])) <= rtol))
+        dn_ds = u * jnp.max(jnp.abs(ks[:, :3]))
+        settled = jax.lax.stop_gradient(accept & (u2 * u2 <= rtol) & (u2 * dn_ds <= rtol)
+                                        & (u_new * dn_ds <= self.opts.duration_rtol))
         out = (u_new, y_new, h_new, pmin, piv_new, j_new, n_acc + accept, n_tot + 1, scale, p_last, k0, settled,
                fresh)
         if record:

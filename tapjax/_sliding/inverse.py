@@ -56,7 +56,7 @@ from .._geometry.axisymmetric import Disk
 from .._geometry.body import check_body
 from .derivatives import differentiable_slide
 from .friction import friction_wrench
-from .integrator import DEFAULT_MAX_STEPS, DEFAULT_RTOL, DEFAULT_S_MAX, SlideOptions, slide_raw
+from .integrator import DEFAULT_MAX_STEPS, DEFAULT_RTOL, DEFAULT_S_MAX, FINAL_POSE, SlideOptions, slide_raw
 from .slide import check_surface, check_table
 from .table import axisymmetric_table, check_tabulable, table_slide
 from .bisection import thesis_bisection
@@ -229,7 +229,7 @@ def _disk_guess(body, surface, target, opts):
     """Ratio-method solution of the equivalent disk (loose integration)."""
     dk, ds = equivalent_disk(body, surface)
     k = dk.radius_of_gyration.astype(target.dtype)
-    loose = SlideOptions(GUESS_RTOL, opts.max_steps, opts.s_max)
+    loose = SlideOptions(GUESS_RTOL, opts.max_steps, opts.s_max, opts.duration_rtol)
     return _ratio_solve(_direct_unit(dk, ds, k, loose), k, target, 40, rough=True)[0]
 
 
@@ -470,7 +470,8 @@ def solve_slide(body, surface, displacement, theta0=0.0, *, method: str = "auto"
         theta0 = jnp.broadcast_to(theta0, target.shape[:1])
     elif theta0.shape != ():
         raise ValueError(f"theta0 must be a scalar for one target, got shape {theta0.shape}")
-    sopts, opts = SolveOptions(tol, max_iter), SlideOptions(rtol, max_steps, s_max)
+    # the solver needs displacements only: its slides stop once those have settled
+    sopts, opts = SolveOptions(tol, max_iter), SlideOptions(rtol, max_steps, s_max, FINAL_POSE)
     if method == "auto" and body.is_axisymmetric:
         method = "ratio"
     if method == "auto":

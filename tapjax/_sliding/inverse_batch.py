@@ -36,7 +36,8 @@ from .._core.safe_math import safe_norm
 from .._core.status import RESULTS, check_status
 from .._core.validation import check_finite, concrete
 from .._geometry.body import check_body
-from .integrator import DEFAULT_MAX_STEPS, DEFAULT_RTOL, DEFAULT_S_MAX, SlideOptions, Stepper, lane_problem, lane_result
+from .integrator import (DEFAULT_MAX_STEPS, DEFAULT_RTOL, DEFAULT_S_MAX, FINAL_POSE, SlideOptions, Stepper,
+                         lane_problem, lane_result)
 from .inverse import SolveOptions, _disk_guess, _finish, _weights, solve_slide
 from .slide import check_surface
 from .targets import check_target, tolerance_met
@@ -280,7 +281,7 @@ def solve_slide_batch(body, surface, displacements, theta0=0.0, *, lanes: int = 
     if body.is_axisymmetric:
         return solve_slide(body, surface, targets, theta0, tol=tol, max_iter=max_iter, rtol=rtol,
                            max_steps=max_steps, s_max=s_max, throw=throw)
-    sopts, opts = SolveOptions(tol, max_iter), SlideOptions(rtol, max_steps, s_max)
+    sopts, opts = SolveOptions(tol, max_iter), SlideOptions(rtol, max_steps, s_max, FINAL_POSE)  # (as solve_slide)
     res = _solve_batch_jit(body, surface, targets, theta0, sopts, opts, int(lanes), max_ev)
     check_status(res.status, throw, "solve_slide_batch did not reach its target")
     return res

@@ -81,7 +81,7 @@ def check_table(table, body, surface):
 
 
 def slide(body, surface, twist0, theta0=0.0, *, method: str = "auto", table=None, rtol=DEFAULT_RTOL,
-          max_steps=DEFAULT_MAX_STEPS, s_max=DEFAULT_S_MAX, throw: bool = False) -> SlideResult:
+          max_steps=DEFAULT_MAX_STEPS, s_max=DEFAULT_S_MAX, duration_rtol=None, throw: bool = False) -> SlideResult:
     """Slide a body from ``twist0`` to rest.
 
     Parameters
@@ -104,6 +104,11 @@ def slide(body, surface, twist0, theta0=0.0, *, method: str = "auto", table=None
     rtol, max_steps, s_max : integration settings (:class:`~tapjax._sliding.integrator.
         SlideOptions`; traced: new values do not recompile).  The table is built at its
         own tolerance.
+    duration_rtol : tolerance of the duration's tail (direct integration; default
+        ``None``: ``rtol``).  ``inf`` stops each slide once its displacement has settled
+        -- about a quarter fewer steps when only the final pose is wanted; the duration
+        is then good to about ``1e-5`` relative at ``rtol = 1e-8`` (module docstring of
+        :mod:`tapjax._sliding.integrator`).
     throw : raise ``RuntimeError`` when a slide did not converge (under ``jit``/``vmap``
         the compiled computation fails with the message) instead of returning its status.
 
@@ -139,7 +144,7 @@ def slide(body, surface, twist0, theta0=0.0, *, method: str = "auto", table=None
             raise ValueError("a table was passed with method='direct'; drop one of them")
         check_table(table, body, surface)
         method = "table"
-    opts = SlideOptions(rtol, max_steps, s_max)
+    opts = SlideOptions(rtol, max_steps, s_max, duration_rtol)
     arr = as_float(twist0)
     if arr.ndim == 2:
         if arr.shape[-1] != 3:
@@ -197,7 +202,8 @@ def _table_lookup(body, surface, twists, table):
 
 
 def slide_batch(body, surface, twists, theta0=0.0, *, lanes: int = 1024, rtol=DEFAULT_RTOL,
-                max_steps=DEFAULT_MAX_STEPS, s_max=DEFAULT_S_MAX, devices=None, throw: bool = False) -> SlideResult:
+                max_steps=DEFAULT_MAX_STEPS, s_max=DEFAULT_S_MAX, duration_rtol=None, devices=None,
+                throw: bool = False) -> SlideResult:
     """Many slides to rest, fast: the forward-only batch of :func:`slide`.
 
     Parameters
@@ -210,7 +216,8 @@ def slide_batch(body, surface, twists, theta0=0.0, *, lanes: int = 1024, rtol=DE
         the batch costs about the *mean* number of steps per slide, where ``jax.vmap``
         of :func:`slide` costs the *largest* (:mod:`tapjax._sliding.batch_loop`).
         Results do not depend on it (nor on the order of the batch).
-    rtol, max_steps, s_max : as for :func:`slide` (traced: new values do not recompile).
+    rtol, max_steps, s_max, duration_rtol : as for :func:`slide` (traced: new values do
+        not recompile).  ``duration_rtol=float("inf")`` is the fast final-pose mode.
     devices : devices to split the batch over (default: all local devices; start Python
         with ``JAX_NUM_CPU_DEVICES=<cores>`` to use every CPU core); one refilling loop
         per device on its share (``jax.shard_map``).
@@ -237,7 +244,7 @@ def slide_batch(body, surface, twists, theta0=0.0, *, lanes: int = 1024, rtol=DE
     theta0 = jnp.broadcast_to(theta0, arr.shape[:1])
     if isinstance(lanes, bool) or not isinstance(lanes, (int, np.integer)) or lanes < 1:
         raise ValueError(f"lanes must be an integer >= 1, got {lanes!r}")
-    opts = SlideOptions(rtol, max_steps, s_max)
+    opts = SlideOptions(rtol, max_steps, s_max, duration_rtol)
     devs = tuple(jax.local_devices() if devices is None else devices)
     n, nd = arr.shape[0], len(devs)
     if nd > 1:
