@@ -94,6 +94,7 @@ import math
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.scipy.special import erf
 
 from .._core.pytree import pytree_dataclass
@@ -198,7 +199,7 @@ def _level(H, u_grid_, u, a_abs):
     return jnp.where(jnp.any(inside), jnp.argmax(inside), H.shape[0])
 
 
-@pytree_dataclass(static=("kind", "levels", "points", "candidates", "away"))
+@pytree_dataclass(static=("kind", "levels", "points", "candidates", "away", "lookahead"))
 class ErrorPlanner:
     """A planner of :mod:`tapjax.planning.error_planners` (``plan(pose, goal, tolerance=None)
     -> Tap``; made by :func:`tapjax.make_planner`).  A pytree: its numbers are leaves of
@@ -216,10 +217,15 @@ class ErrorPlanner:
     parameter_sd: jax.Array
     tap_cost: jax.Array
     extent: jax.Array
+    value: jax.Array = None
+    value_extent: jax.Array = None
+    value_tolerance: jax.Array = None
+    horizon: jax.Array = None
     levels: int = 12
     points: int = 161
     candidates: int = 24
     away: bool = True
+    lookahead: str = "value"
 
     def __call__(self, pose, goal, tolerance=None):
         return _plan(self, *plan_arguments(self, pose, goal, tolerance))
@@ -229,6 +235,30 @@ class ErrorPlanner:
         tol = self.tolerance if tolerance is None else jnp.asarray(tolerance)
         u = u_grid(self.points, self.extent)
         return u, multi_tap_cones(self.cone, u, self.rotation_error, tol, self.levels)
+
+    def with_tolerance(self, tolerance):
+        """The same planner for another ``tolerance`` (position [m], angle [rad]): the
+        expected-distance planner's value table rebuilt for it (value iteration only; the
+        cone and its Jacobians are kept; the closed loop compiled for this planner runs it
+        without recompiling).  Other kinds: only the tolerance replaced."""
+        tol = jnp.asarray(tolerance, self.tolerance.dtype)
+        if tol.shape != (2,):
+            raise ValueError(f"tolerance must be (position [m], angle [rad]), got {tolerance!r}")
+        if self.value is None:
+            return self.replace(tolerance=tol)
+        V, _, _ = value_table(self.cone, self.device, self.parameter_sd, tol, self.value_extent, self.horizon,
+                              shape=self.value.shape, candidates=self.candidates, away=self.away)
+        return self.replace(tolerance=tol, value_tolerance=tol, value=V)
+
+    def value_of(self, pose, goal):
+        """The value table at ``goal - pose`` (world poses): the expected taps to go of the
+        value rule (0 inside the tolerance it was built for; expected-distance with
+        ``lookahead="value"`` only)."""
+        if self.value is None:
+            raise ValueError("value_of needs the expected-distance planner with lookahead='value'")
+        d = jnp.asarray(goal) - jnp.asarray(pose)
+        from .reachability import wrap_angle
+        return value_at(self.value, self.value_extent, self.cone, jnp.hypot(d[0], d[1]), wrap_angle(d[2]))
 
     @property
     def grid(self):
@@ -343,8 +373,10 @@ def _multi(P, D, A, tol):
     return s_pick, t_pick, jnp.where(direct_now, 1, taps_left), jnp.any(reach)
 
 
-def _expected(P, D, A, tol):
-    """``(s, t, taps_left, found)`` of the expected-distance planner."""
+def _expected_two_tap(P, D, A, tol):
+    """``(s, t, taps_left, found)`` of the expected-distance planner's two-tap lookahead
+    (``lookahead="two-tap"``, and the fallback for a tolerance the value table was not built
+    for)."""
     cone, dev = P.cone, P.device
     c = cone.c
     lo_all, hi_all = cone.length_bounds()
@@ -398,6 +430,203 @@ def _expected(P, D, A, tol):
     return s_c[pick], t_c[pick], jnp.where(is_direct[pick], 1, 2), jnp.any(ok)
 
 
+# ----------------------------------------------------------------------------- value
+
+# Gauss-Hermite (probabilists') rule of 3 points per dimension, tensor product in 3-D:
+# 27 nodes and weights of the standard normal (exact for polynomials of degree <= 5).
+_GH_X, _GH_W = np.polynomial.hermite_e.hermegauss(3)
+_GH_W = _GH_W / _GH_W.sum()
+_GH_NODES = np.stack(np.meshgrid(_GH_X, _GH_X, _GH_X, indexing="ij"), -1).reshape(-1, 3)
+_GH_WEIGHTS = np.prod(np.stack(np.meshgrid(_GH_W, _GH_W, _GH_W, indexing="ij"), -1).reshape(-1, 3), -1)
+_ROTATIONS = 9  # rotation candidates per tap length (fractions -1..1 of the largest)
+_TIE = 1e-7  # weight of the tie-break (normalised squared distance of the landing) [taps]
+
+
+def value_grid(points: int, extent):
+    """The nodes of one axis of the value table: ``points`` nodes on ``[0, extent]``,
+    ``x = extent (w + w^2) / 2`` for ``w`` uniform on ``[0, 1]`` (three times denser at 0
+    than at ``extent``)."""
+    w = jnp.linspace(0.0, 1.0, points)
+    return extent * 0.5 * (w + w * w)
+
+
+def _grid_position(x, extent, points):
+    """``(i, f)``: the cell ``[i, i + 1]`` of :func:`value_grid` holding ``x`` (clamped to
+    the grid) and the fraction ``f`` of the way across it (the inverse map is exact)."""
+    q = jnp.clip(x / extent, 0.0, 1.0)
+    w = 0.5 * (jnp.sqrt(1.0 + 8.0 * q) - 1.0)
+    g = w * (points - 1)
+    i = jnp.clip(jnp.floor(g), 0, points - 2).astype(jnp.int32)
+    x0 = value_grid(points, extent)  # small: the cell's ends exactly as the nodes
+    lo, hi = x0[i], x0[i + 1]
+    f = jnp.clip((jnp.minimum(x, extent) - lo) / (hi - lo), 0.0, 1.0)
+    return i, f
+
+
+def _per_tap(cone):
+    """``(longest, rotation)``: the longest tap [m] and the largest rotation of one tap
+    [rad] of the cone and the device's speed range."""
+    r = jnp.minimum(cone.ratios, cone.c)
+    _, hi = cone.translation_range(r)
+    ok = cone.usable & jnp.isfinite(hi)
+    return jnp.max(jnp.where(ok, hi, 0.0)), jnp.max(jnp.where(ok, r * hi, 0.0))
+
+
+def value_at(V, extent, cone, D, A):
+    """The value table ``V`` ((nD, nA) over :func:`value_grid` nodes of ``extent = (D_max
+    [m], A_max [rad])``) at the states ``(D, |A|)`` (any shape), bilinear; beyond the grid
+    the value at its edge plus the taps the excess needs at least (the excess distance
+    over the longest tap, the excess rotation over the largest rotation of one tap)."""
+    nD, nA = V.shape
+    D = jnp.abs(D)
+    A = jnp.abs(A)
+    i, fi = _grid_position(D, extent[0], nD)
+    j, fj = _grid_position(A, extent[1], nA)
+    v = (V[i, j] * (1 - fi) * (1 - fj) + V[i + 1, j] * fi * (1 - fj) + V[i, j + 1] * (1 - fi) * fj
+         + V[i + 1, j + 1] * fi * fj)
+    longest, rot = _per_tap(cone)
+    return v + jnp.maximum(D - extent[0], 0.0) / longest + jnp.maximum(A - extent[1], 0.0) / rot
+
+
+def _chol3(S):
+    """Lower Cholesky factor of symmetric positive semidefinite (..., 3, 3) (zero pivots
+    give zero columns: no NaN for a singular or zero covariance)."""
+    def safe_div(a, b):
+        return jnp.where(b > 0, a / jnp.where(b > 0, b, 1.0), 0.0)
+    l00 = jnp.sqrt(jnp.maximum(S[..., 0, 0], 0.0))
+    l10 = safe_div(S[..., 1, 0], l00)
+    l20 = safe_div(S[..., 2, 0], l00)
+    l11 = jnp.sqrt(jnp.maximum(S[..., 1, 1] - l10**2, 0.0))
+    l21 = safe_div(S[..., 2, 1] - l20 * l10, l11)
+    l22 = jnp.sqrt(jnp.maximum(S[..., 2, 2] - l20**2 - l21**2, 0.0))
+    z = jnp.zeros_like(l00)
+    return jnp.stack([jnp.stack([l00, z, z], -1), jnp.stack([l10, l11, z], -1), jnp.stack([l20, l21, l22], -1)], -2)
+
+
+def box_probability(u, a, S, tolerance):
+    """Gaussian probability that a landing of mean ``(u, 0, a)`` (line frame: ``u`` [m]
+    along the line from the goal, ``a`` [rad] the rotation from the goal's) and covariance
+    ``S`` (..., 3, 3) lies in the tolerance ``|(x, y)| <= tol_x``, ``|theta| <= tol_theta``:
+    the disk replaced by the square of equal area (half side ``tol_x sqrt(pi) / 2``, within
+    2 % of the disk for an isotropic centred spread), the position and rotation errors
+    taken as independent (their correlation dropped)."""
+    Phi = lambda z: 0.5 * (1.0 + erf(z / math.sqrt(2.0)))  # noqa: E731
+    h = tolerance[0] * (0.5 * math.sqrt(math.pi))
+    sx = jnp.sqrt(jnp.maximum(S[..., 0, 0], 1e-30))
+    sy = jnp.sqrt(jnp.maximum(S[..., 1, 1], 1e-30))
+    st = jnp.sqrt(jnp.maximum(S[..., 2, 2], 1e-30))
+    px = Phi((h - u) / sx) - Phi((-h - u) / sx)
+    py = erf(h / (math.sqrt(2.0) * sy))
+    pt = Phi((tolerance[1] - a) / st) - Phi((-tolerance[1] - a) / st)
+    return jnp.clip(px * py * pt, 0.0, 1.0)
+
+
+def _value_candidates(cone, n: int, away: bool, D, A):
+    """``(s, t)`` (C,): the candidate taps of the value rule from the state ``(D, A)``:
+    ``n`` lengths (geometric, the shortest tap of every ratio to the longest of any) each
+    way, ``_ROTATIONS`` rotations across what the cone and the speed range allow at that
+    length, the rotation leaving the least to turn, and the direct tap ``(D, A)``."""
+    lo_all, _ = cone.length_bounds()
+    longest, _ = _per_tap(cone)
+    w = jnp.linspace(0.0, 1.0, n)
+    lengths = lo_all * (longest / lo_all) ** w
+    # the largest ratio whose speed range reaches the length: s1(r) <= v_max / sqrt(L)
+    us = jnp.where(cone.usable, cone.unit_speed, jnp.inf)
+    us = jax.lax.cummax(jnp.where(jnp.isfinite(us), us, 1e30)) + 1e-12 * jnp.arange(us.shape[0])
+    r_lim = jnp.minimum(jnp.interp(cone.speed_max / jnp.sqrt(lengths), us, cone.ratios), cone.c)
+    s_all = jnp.concatenate([lengths, -lengths]) if away else lengths
+    r_all = jnp.concatenate([r_lim, r_lim]) if away else r_lim
+    f = jnp.linspace(-1.0, 1.0, _ROTATIONS)
+    T = f[None, :] * (r_all * jnp.abs(s_all))[:, None]
+    S_ = jnp.broadcast_to(s_all[:, None], T.shape)
+    t_best = jnp.clip(A, -r_all * jnp.abs(s_all), r_all * jnp.abs(s_all))
+    return jnp.concatenate([S_.ravel(), s_all, D[None]]), jnp.concatenate([T.ravel(), t_best, A[None]])
+
+
+def _line_covariances(cone, device, parameter_sd, s, t):
+    """``(ok, S)``: the taps ``(s, t)`` lie in the cone and the speed range; the linearised
+    covariance of each landing, line frame (``x`` towards the goal)."""
+    L = jnp.abs(s)
+    r = t / jnp.where(L > 0, L, 1.0)
+    ok = _in_range(cone, L, r) & (jnp.abs(r) <= cone.c * (1.0 + 1e-12))
+    S = jax.vmap(lambda Li, ri: tap_covariance(cone, device, parameter_sd, Li, ri))(L, r)
+    flip = jnp.where(s < 0, -1.0, 1.0)  # a tap away: its frame turned by pi
+    R = jax.vmap(lambda fl: jnp.diag(jnp.stack([fl, fl, jnp.ones_like(fl)])))(flip)
+    return ok, R @ S @ R
+
+
+def _q_values(cone, device, parameter_sd, n, away, V, extent, D, A, tol):
+    """``(Q, s, t, ok, landing)``: the expected taps to go ``Q = 1 + (1 - P_in) E[max(V,
+    1)]`` of each candidate tap from the state ``(D, A)`` (module docstring); ``landing``
+    ``(u, a)`` its mean."""
+    s, t = _value_candidates(cone, n, away, D, A)
+    ok, S = _line_covariances(cone, device, parameter_sd, s, t)
+    u1 = s - D  # along the line, goal at 0
+    a1 = t - A  # the body's rotation relative to the goal's
+    p_in = box_probability(u1, a1, S, tol)
+    Lc = _chol3(S)
+    e = jnp.einsum("cij,kj->cki", Lc, jnp.asarray(_GH_NODES, S.dtype))  # (C, 27, 3)
+    Dn = jnp.sqrt((u1[:, None] + e[..., 0]) ** 2 + e[..., 1] ** 2)
+    An = a1[:, None] + e[..., 2]
+    Vn = jnp.maximum(value_at(V, extent, cone, Dn, An), 1.0)
+    EV = Vn @ jnp.asarray(_GH_WEIGHTS, S.dtype)
+    Q = jnp.where(ok, 1.0 + (1.0 - p_in) * EV, jnp.inf)
+    return Q, s, t, ok, (u1, a1)
+
+
+@functools.partial(jax.jit, static_argnames=("shape", "candidates", "away", "sweeps"))
+def value_table(cone, device, parameter_sd, tolerance, extent, horizon, *, shape, candidates: int, away: bool,
+                sweeps: int = 100, converged: float = 1e-7):
+    """Value iteration of the expected taps to go (module docstring): ``(V, sweeps_made,
+    change)`` -- ``V`` (shape) on :func:`value_grid` nodes of ``extent = (D_max [m], A_max
+    [rad])``, 0 inside ``tolerance``, at most ``horizon``; the last sweep's largest change
+    (below ``converged`` when the iteration converged within ``sweeps``)."""
+    nD, nA = shape
+    Dg = value_grid(nD, extent[0])
+    Ag = value_grid(nA, extent[1])
+    inside = (Dg[:, None] <= tolerance[0]) & (Ag[None, :] <= tolerance[1])
+    horizon = jnp.asarray(horizon, Dg.dtype)
+
+    def sweep(V):
+        def row(D):
+            return jax.vmap(lambda A: jnp.min(_q_values(cone, device, parameter_sd, candidates, away, V, extent, D, A,
+                                                        tolerance)[0]))(Ag)
+        Q = jax.lax.map(row, Dg)
+        return jnp.where(inside, 0.0, jnp.minimum(Q, horizon))
+
+    def cond(c):
+        k, _, change = c
+        return (k < sweeps) & (change > converged)
+
+    def body(c):
+        k, V, _ = c
+        V2 = sweep(V)
+        return k + 1, V2, jnp.max(jnp.abs(V2 - V))
+
+    V0 = jnp.where(inside, 0.0, horizon)
+    k, V, change = jax.lax.while_loop(cond, body, (jnp.asarray(0), V0, jnp.asarray(jnp.inf, Dg.dtype)))
+    return V, k, change
+
+
+def _expected_value(P, D, A, tol):
+    """``(s, t, taps_left, found)`` of the expected-distance planner's value rule; the
+    two-tap rule where ``tol`` is not the tolerance its value table was built for."""
+    Q, s, t, ok, (u1, a1) = _q_values(P.cone, P.device, P.parameter_sd, P.candidates, P.away, P.value,
+                                      P.value_extent, D, A, tol)
+    tie = _TIE * (u1**2 / tol[0] ** 2 + a1**2 / tol[1] ** 2)
+    pick = jnp.argmin(Q + tie)
+    q = Q[pick]
+    left = jnp.where(q < P.horizon, jnp.maximum(jnp.round(q), 1.0), -1.0).astype(jnp.int32)
+    s2, t2, left2, found2 = _expected_two_tap(P, D, A, tol)
+    same = jnp.all(tol == P.value_tolerance)
+    return (jnp.where(same, s[pick], s2), jnp.where(same, t[pick], t2), jnp.where(same, left, left2),
+            jnp.where(same, jnp.any(ok), found2))
+
+
+def _expected(P, D, A, tol):
+    return _expected_value(P, D, A, tol) if P.lookahead == "value" else _expected_two_tap(P, D, A, tol)
+
+
 _RULES = {"conservative-two-tap": _conservative, "multi-tap": _multi, "expected-distance": _expected}
 
 
@@ -416,7 +645,8 @@ def _plan(P, pose, goal, tol):
 
 def make_error_planner(kind, body, surface, device, contact_model, *, tolerance, table, away, cone_margin,
                        candidates, rotation_error=None, levels: int = 12, points: int = 161, parameter_sd=None,
-                       tap_cost=0.01, extent=None):
+                       tap_cost=0.01, extent=None, lookahead="value", value_points=(49, 61), horizon=12,
+                       value_extent=None):
     """An :class:`ErrorPlanner` (called by :func:`tapjax.make_planner`, which documents the
     options; concrete bad options raise ``ValueError`` naming them)."""
     import numpy as np
@@ -453,9 +683,31 @@ def make_error_planner(kind, body, surface, device, contact_model, *, tolerance,
     if extent is None:
         extent = 2.0 * float(cone.length_bounds()[1])
     dtype = jnp.result_type(float)
-    return ErrorPlanner(kind, body, surface, device, contact_model, table, cone, jnp.asarray(tolerance, dtype),
+    if lookahead not in ("value", "two-tap"):
+        raise ValueError(f"lookahead must be 'value' or 'two-tap', got {lookahead!r}")
+    tol = jnp.asarray(tolerance, dtype)
+    value = value_ext = value_tol = horizon_ = None
+    if kind == "expected-distance" and lookahead == "value":
+        vp = tuple(int(k) for k in np.atleast_1d(value_points))
+        if len(vp) != 2 or min(vp) < 5:
+            raise ValueError(f"value_points must be two integers >= 5 (distance and rotation nodes), got "
+                             f"{value_points!r}")
+        h = float(horizon)
+        if not np.isfinite(h) or h < 2:
+            raise ValueError(f"horizon must be a number of taps >= 2, got {horizon!r}")
+        longest, rot = (float(v) for v in _per_tap(cone))
+        if value_extent is None:
+            value_extent = (2.0 * longest, min(math.pi, 4.0 * rot))
+        vx = np.asarray(value_extent, dtype=float)
+        if vx.shape != (2,) or not np.all(np.isfinite(vx)) or np.any(vx <= 0):
+            raise ValueError(f"value_extent must be (distance [m], rotation [rad]), both > 0, got {value_extent!r}")
+        value_ext, horizon_, value_tol = jnp.asarray(vx, dtype), jnp.asarray(h, dtype), tol
+        value, _, _ = value_table(cone, device, jnp.asarray(psd, dtype), tol, value_ext, horizon_, shape=vp,
+                                  candidates=candidates, away=bool(away))
+    return ErrorPlanner(kind, body, surface, device, contact_model, table, cone, tol,
                         jnp.asarray(e, dtype), jnp.asarray(psd, dtype), jnp.asarray(tc, dtype),
-                        jnp.asarray(float(extent), dtype), levels, points, candidates, bool(away))
+                        jnp.asarray(float(extent), dtype), value, value_ext, value_tol, horizon_, levels, points,
+                        candidates, bool(away), lookahead if kind == "expected-distance" else "value")
 
 
 @functools.partial(jax.jit, static_argnames="jacobians")
