@@ -103,6 +103,92 @@ def test_hit_probability_against_sampling():
         assert float(jax.jit(ep.hit_probability)(S, tol)) == pytest.approx(mc, abs=0.006)
 
 
+def _noisy_grid(c=12.0, n=9, sd=True):
+    """_grid with synthetic tap Jacobians: parameter errors giving 5 % of the tap's
+    length in x (and 1 rad per metre of tap in theta) and 5 % in y (parameter_sd (1, 1,
+    0))."""
+    g = _grid(c, n)
+    z = jnp.zeros((n, 3, 3))
+    jp = jnp.zeros((n, 3, 3)).at[:, 0, 0].set(0.05).at[:, 1, 1].set(0.05).at[:, 2, 0].set(1.0)
+    return g.replace(jac_a=z, jac_b=z, jac_p=jp)
+
+
+_VSHAPE, _VEXT, _VTOL = (15, 19), jnp.array([0.07, 40 * DEG]), jnp.array([1e-3, DEG])
+
+
+def _value(device, psd):
+    cone = _noisy_grid()
+    V, k, change = ep.value_table(cone, device, jnp.asarray(psd), _VTOL, _VEXT, 12.0, shape=_VSHAPE, candidates=8,
+                                  away=True)
+    return cone, np.asarray(V), int(k), float(change)
+
+
+def _sweep(cone, device, psd, V):
+    """One Bellman update of V at every node (the value rule's own Q of each candidate)."""
+    Dg, Ag = ep.value_grid(_VSHAPE[0], _VEXT[0]), ep.value_grid(_VSHAPE[1], _VEXT[1])
+    q = jax.jit(jax.vmap(jax.vmap(lambda D, A: jnp.min(ep._q_values(cone, device, jnp.asarray(psd), 8, True,
+                                                                    jnp.asarray(V), _VEXT, D, A, _VTOL)[0]),
+                                  (None, 0)), (0, None)))
+    return np.asarray(Dg), np.asarray(Ag), np.asarray(q(Dg, Ag))
+
+
+def test_value_table_solves_its_bellman_equation():
+    """The expected-distance value table (synthetic cone, speed and parameter errors): 0
+    exactly inside the tolerance, at least 1 outside, at most the horizon; the iteration
+    converged, and the table is the fixed point of the Bellman update V = min(horizon, min
+    Q) at every node outside the tolerance (Q = 1 + (1 - P_in) E[max(V, 1)])."""
+    dev = DEV.replace(speed_sd=0.025)
+    psd = (1.0, 0.3, 0.0)
+    cone, V, k, change = _value(dev, psd)
+    assert change <= 1e-7 and 2 <= k < 100
+    Dg, Ag, Q = _sweep(cone, dev, psd, V)
+    inside = (Dg[:, None] <= float(_VTOL[0])) & (Ag[None, :] <= float(_VTOL[1]))
+    assert np.all(V[inside] == 0.0) and np.all(V[~inside] >= 1.0) and np.all(V <= 12.0)
+    np.testing.assert_allclose(V[~inside], np.minimum(Q[~inside], 12.0), atol=1e-6)
+    # more rotation to make never needs fewer taps (far from the grid's edge)
+    assert np.all(np.diff(V[3:, :-3], axis=1) >= -0.05)
+
+
+def test_noise_free_value_is_one_exactly_on_the_one_tap_set():
+    """Without errors the value is 1 exactly where the direct tap is in the cone and the
+    device's range (1.7-35 mm, |A| <= c D) and at least 2 where no exact tap of the
+    device lands in the tolerance (a brute-force search over taps), and the hit
+    probability of a zero covariance is that of the mean."""
+    dev = DEV
+    cone, V, _, _ = _value(dev, (0.0, 0.0, 0.0))
+    Dg, Ag = (np.asarray(ep.value_grid(n, e)) for n, e in zip(_VSHAPE, _VEXT))
+    D, A = np.meshgrid(Dg, Ag, indexing="ij")
+    inside = (D <= 1e-3) & (A <= DEG)
+    c = float(cone.c)
+    direct = (D >= 1.7e-3) & (D <= 35e-3) & (A <= c * D) & ~inside
+    assert direct.sum() > 10
+    np.testing.assert_array_equal(V[direct], 1.0)
+    # brute force: any tap s in +-[1.7, 35] mm, |t| <= c |s| landing in the tolerance
+    s = np.concatenate([np.linspace(1.7e-3, 35e-3, 3000), -np.linspace(1.7e-3, 35e-3, 3000)])
+    h = 1e-3
+    lands = np.abs(s[None, None, :] - D[..., None]) <= h
+    turns = np.abs(A[..., None]) <= c * np.abs(s)[None, None, :] + DEG
+    none = ~np.any(lands & turns, -1) & ~inside
+    assert none.sum() > 10
+    assert np.all(V[none] >= 2.0 - 1e-12)
+    S0 = jnp.zeros((3, 3))
+    assert float(ep.box_probability(0.0, 0.0, S0, _VTOL)) == 1.0
+    assert float(ep.box_probability(2e-3, 0.0, S0, _VTOL)) == 0.0
+
+
+def test_box_probability_against_sampling():
+    """P_in of an offset landing against sampling of the disk and angle window (the chord
+    averaged over the lateral error: within a few per cent)."""
+    rng = np.random.default_rng(4)
+    tol = jnp.array([1e-3, DEG])
+    for (u, a), S in [((0.0, 0.0), np.diag([0.6e-3**2, 0.6e-3**2, (0.7 * DEG) ** 2])),
+                      ((0.8e-3, 0.5 * DEG), np.diag([0.3e-3**2, 0.3e-3**2, (0.4 * DEG) ** 2])),
+                      ((1.5e-3, 0.0), np.diag([0.7e-3**2, 0.1e-3**2, (0.2 * DEG) ** 2]))]:
+        z = rng.standard_normal((100_000, 3)) * np.sqrt(np.diag(S))
+        mc = np.mean((np.hypot(u + z[:, 0], z[:, 1]) <= 1e-3) & (np.abs(a + z[:, 2]) <= DEG))
+        assert float(ep.box_probability(u, a, jnp.asarray(S), tol)) == pytest.approx(mc, abs=0.03)
+
+
 def test_options_and_noise_are_validated_naming_them():
     body, surf, model = tj.disk(0.048, 0.2455), tj.Surface(0.17, torque_scale=3.64), tj.ContactModel(0.5, 0.86)
     for kind, opts, name in [("conservative-two-tap", dict(rotation_error=1.0), "rotation_error"),
@@ -111,6 +197,11 @@ def test_options_and_noise_are_validated_naming_them():
                              ("expected-distance", dict(parameter_sd=(1.0, 2.0)), "parameter_sd"),
                              ("expected-distance", dict(tap_cost=-1.0), "tap_cost"),
                              ("expected-distance", dict(candidates=1), "candidates"),
+                             ("expected-distance", dict(lookahead="three"), "lookahead"),
+                             ("expected-distance", dict(value_points=(49,)), "value_points"),
+                             ("expected-distance", dict(value_points=(4, 61)), "value_points"),
+                             ("expected-distance", dict(horizon=1), "horizon"),
+                             ("expected-distance", dict(value_extent=(0.07, -1.0)), "value_extent"),
                              ("exact-two-tap", dict(rotation_error=0.1), "rotation_error"),
                              ("multi-tap", dict(tolerance=(0.0, 1.0)), "tolerance")]:
         with pytest.raises(ValueError, match=name):

@@ -33,7 +33,8 @@ class Tap:
     done : the pose is already within the tolerance of the goal (then ``twist0 = 0``,
         ``speed = 0`` and the contact, normal and incidence are NaN: no tap).
     taps_left : the taps the plan expects from here (0 done, 1 direct, 2 two-tap, ``k``
-        the multi-tap cone; -1 unknown or failed; None: a Tap made by hand).
+        the multi-tap cone, the rounded expected taps to go of the expected-distance
+        planner; -1 unknown or failed; None: a Tap made by hand).
     target : the displacement ``(dx, dy, dtheta)`` the tap is planned to make, world frame
         [m, m, rad] (the goal's, or the subgoal's; NaN: no tap).
     status : :data:`tapjax.RESULTS`: ``converged`` (a tap was planned, or done),

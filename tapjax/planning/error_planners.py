@@ -56,28 +56,69 @@ is constant for a given translation whatever the rotation.  The ellipse is the s
     towards the largest cone (the landing deepest inside it; ``taps_left = -1``).
 
 ``"expected-distance"`` (beyond the thesis)
-    Each candidate tap (a fixed set: signed translations ``s`` on a grid in the device's
-    range times rotations across the cone, plus the direct tap to the goal) gets the
-    linearised covariance of its landing pose, ``Sigma = J_s C_s J_s^T + J_p C_p
-    J_p^T``: ``J_s`` the Jacobian of the tap with respect to the striker's ``(i, j,
-    beta)`` (jacfwd through :func:`tapjax.offset_tap`, :func:`tapjax.tap_sensitivity`,
-    tabulated per ratio), the speed column ``2 F sigma_v`` (the displacement ``F`` scales
-    with the striker speed squared), ``J_p`` with respect to ``(mu, torque_scale, e)``;
-    ``C_s`` from the device's ``placement_sd``, ``angle_sd``, ``speed_sd`` and its
-    ``resolution`` (a uniform rounding of step ``h`` has variance ``h^2 / 12``), ``C_p``
-    the ``parameter_sd`` given (e.g. from a fit).  By trajectory scaling the striker
-    Jacobian of a tap of length ``L`` at a fixed ratio is affine in ``L`` (``L J_a(r) +
-    J_b(r)``: the geometric part scales with the speed squared, the deceleration part
-    ``-2 k Psi d travel`` does not) and the parameter Jacobian linear in ``L``.  The
-    score of a candidate is the probability of missing the tolerance after it (the direct
-    tap) or after it and the direct tap from its landing (a two-tap plan): ``1 -
-    P_reach P_hit`` with ``P_hit`` the Gaussian probability of the tolerance box (position
+    The linearised error model.  Each candidate tap (a fixed set: signed translations
+    ``s`` on a grid in the device's range times rotations across the cone, plus the
+    direct tap to the goal) gets the linearised covariance of its landing pose, ``Sigma =
+    J_s C_s J_s^T + J_p C_p J_p^T``: ``J_s`` the Jacobian of the tap with respect to the
+    striker's ``(i, j, beta)`` (jacfwd through :func:`tapjax.offset_tap`,
+    :func:`tapjax.tap_sensitivity`, tabulated per ratio), the speed column ``2 F
+    sigma_v`` (the displacement ``F`` scales with the striker speed squared), ``J_p``
+    with respect to ``(mu, torque_scale, e)``; ``C_s`` from the device's
+    ``placement_sd``, ``angle_sd``, ``speed_sd`` and its ``resolution`` (a uniform
+    rounding of step ``h`` has variance ``h^2 / 12``), ``C_p`` the ``parameter_sd`` given
+    (e.g. from a fit).  By trajectory scaling the striker Jacobian of a tap of length
+    ``L`` at a fixed ratio is affine in ``L`` (``L J_a(r) + J_b(r)``: the geometric part
+    scales with the speed squared, the deceleration part ``-2 k Psi d travel`` does not)
+    and the parameter Jacobian linear in ``L``.
+
+    ``lookahead="value"`` (the default): each tap minimises the *expected number of
+    taps to go* under that model.  The state after a tap, re-expressed along the new
+    line to the goal, is again a distance and a rotation (``D' = |(u' + e_x, e_y)|``,
+    ``A'``: a lateral error only turns the line), so the expected taps to go are a
+    function ``V(D, |A|)`` (mirror symmetry in ``A``), tabulated once per planner on a
+    grid of ``value_points = (49, 61)`` nodes over ``value_extent`` (default twice the
+    longest tap and four times the largest rotation of one tap, at most pi; the nodes
+    three times denser at 0 than at the far end, :func:`value_grid`) by value iteration
+    (:func:`value_table`, Jacobi sweeps from ``V = horizon`` until no node changes by
+    more than 1e-7, at most 100 sweeps; 9 to 10 for the thesis set-up):
+
+    ``V = 0`` inside the tolerance; elsewhere ``V = min(horizon, min_taps Q)``, ``Q = 1 +
+    (1 - P_in) E[max(V(D', A'), 1)]``,
+
+    ``P_in`` the Gaussian probability of landing inside the tolerance
+    (:func:`box_probability`: the disk's chord averaged over the lateral error, position
+    and rotation taken as independent) and the expectation over the Gaussian landing by the
+    27-node Gauss-Hermite rule (3 per dimension, nodes ``mean + chol(Sigma) z``) of the
+    bilinearly interpolated table (``max(V, 1)``: a landing outside the tolerance needs
+    at least one more tap; the hit itself is ``P_in``).  Beyond the grid the value is
+    that at its edge plus the taps the excess needs at least (excess distance over the
+    longest tap, excess rotation over the largest rotation of one tap): far states still
+    approach.  The candidate taps: ``candidates`` lengths (geometric, from the shortest
+    tap every ratio allows to the longest at any ratio) each way, 9 rotations across the
+    largest that the cone and the speed range allow at that length, the rotation that
+    leaves the least to turn, and the direct tap.  ``plan(pose, goal)`` evaluates ``Q``
+    of the same candidates from the pose's ``(D, A)`` with the table and makes the tap
+    of least ``Q`` (ties: the landing nearest the goal, 1e-7 of its normalised squared
+    distance); ``taps_left`` is ``Q`` rounded (at least 1; ``-1`` where ``Q`` reaches
+    ``horizon``, default 12: not expected within it).  The table depends on the
+    tolerance: it is built for the planner's (``value_tolerance``); a call with another
+    tolerance (traced: ``plan(pose, goal, tolerance)``, or the field replaced) falls back
+    to the two-tap rule below for that call (same compiled program), and
+    :meth:`ErrorPlanner.with_tolerance` rebuilds the table for a new tolerance.  Cost:
+    the table is about 20 s of value iteration on one core, once per planner; a plan
+    evaluates about 480 candidates at 27 nodes each.
+
+    ``lookahead="two-tap"`` (the first version): the score of a candidate is the
+    probability of missing the tolerance after it (the direct tap) or after it and the
+    direct tap from its landing (a two-tap plan): ``1 - P_reach P_hit`` with ``P_hit``
+    the Gaussian probability of the tolerance box (:func:`hit_probability`: position
     ``1 - exp(-tol_x^2 / (S_xx + S_yy))``, exact for an isotropic spread; rotation
     ``erf(tol_theta / sqrt(2 S_tt))``) of the last tap's covariance and ``P_reach`` that
     of the landing lying inside the reachable cone and the speed range (the linearised
     margins under the first tap's covariance); plus ``tap_cost`` per tap (default 0.01)
     and a small pull towards the goal (expected squared normalised distance, 1e-4), so
-    that far states still approach.  ``taps_left`` is 1 or 2.
+    that far states still approach.  ``taps_left`` is 1 or 2.  Its lookahead of two taps
+    replans every tap where the goal needs more (the harder task of the Monte Carlo).
 
 Frames and units: poses world ``(x, y, theta)`` [m, m, rad]; the returned :class:`Tap`
 as in :mod:`tapjax.planning.planners`.  Failure: no feasible candidate or a strike the
@@ -105,7 +146,7 @@ from .reachability import scale_unit_tap
 from .sensitivity import nominal_tap
 
 __all__ = ["ErrorPlanner", "tap_covariance", "hit_probability", "multi_tap_cones",
-           "conservative_interval"]
+           "conservative_interval", "value_table", "value_grid", "value_at", "box_probability"]
 
 _SLACK = 1e-9
 _NEG = -1.0e3  # "no cone here" (a finite stand-in for -inf that interpolates safely) [rad]
@@ -503,22 +544,31 @@ def _chol3(S):
     return jnp.stack([jnp.stack([l00, z, z], -1), jnp.stack([l10, l11, z], -1), jnp.stack([l20, l21, l22], -1)], -2)
 
 
+_GH5_X, _GH5_W = np.polynomial.hermite_e.hermegauss(5)
+_GH5_W = _GH5_W / _GH5_W.sum()
+
+
 def box_probability(u, a, S, tolerance):
     """Gaussian probability that a landing of mean ``(u, 0, a)`` (line frame: ``u`` [m]
     along the line from the goal, ``a`` [rad] the rotation from the goal's) and covariance
     ``S`` (..., 3, 3) lies in the tolerance ``|(x, y)| <= tol_x``, ``|theta| <= tol_theta``:
-    the disk replaced by the square of equal area (half side ``tol_x sqrt(pi) / 2``, within
-    2 % of the disk for an isotropic centred spread), the position and rotation errors
-    taken as independent (their correlation dropped)."""
+    the disk's chord ``|x| <= sqrt(tol_x^2 - y^2)`` averaged over the lateral error ``y``
+    by the 5-node Gauss-Hermite rule (exact for a lateral spread much smaller than the
+    tolerance, the usual case; a few per cent high for an isotropic spread of the
+    tolerance's size), the position and rotation errors taken as independent (their
+    correlation dropped)."""
     Phi = lambda z: 0.5 * (1.0 + erf(z / math.sqrt(2.0)))  # noqa: E731
-    h = tolerance[0] * (0.5 * math.sqrt(math.pi))
+    u = jnp.asarray(u)
     sx = jnp.sqrt(jnp.maximum(S[..., 0, 0], 1e-30))
-    sy = jnp.sqrt(jnp.maximum(S[..., 1, 1], 1e-30))
+    sy = jnp.sqrt(jnp.maximum(S[..., 1, 1], 0.0))
     st = jnp.sqrt(jnp.maximum(S[..., 2, 2], 1e-30))
-    px = Phi((h - u) / sx) - Phi((-h - u) / sx)
-    py = erf(h / (math.sqrt(2.0) * sy))
+    y = sy[..., None] * jnp.asarray(_GH5_X, sx.dtype)
+    half = jnp.sqrt(jnp.maximum(tolerance[0] ** 2 - y**2, 0.0))
+    uu, ss = u[..., None], sx[..., None]
+    chord = jnp.where(half > 0, Phi((half - uu) / ss) - Phi((-half - uu) / ss), 0.0)
+    px = chord @ jnp.asarray(_GH5_W, sx.dtype)
     pt = Phi((tolerance[1] - a) / st) - Phi((-tolerance[1] - a) / st)
-    return jnp.clip(px * py * pt, 0.0, 1.0)
+    return jnp.clip(px * pt, 0.0, 1.0)
 
 
 def _value_candidates(cone, n: int, away: bool, D, A):
@@ -649,8 +699,6 @@ def make_error_planner(kind, body, surface, device, contact_model, *, tolerance,
                        value_extent=None):
     """An :class:`ErrorPlanner` (called by :func:`tapjax.make_planner`, which documents the
     options; concrete bad options raise ``ValueError`` naming them)."""
-    import numpy as np
-
     if rotation_error is None:
         rotation_error = 0.25 if kind == "conservative-two-tap" else math.radians(0.1) / 1e-3
     e = float(rotation_error)
@@ -671,6 +719,19 @@ def make_error_planner(kind, body, surface, device, contact_model, *, tolerance,
     tc = float(tap_cost)
     if not np.isfinite(tc) or tc < 0:
         raise ValueError(f"tap_cost must be finite and >= 0, got {tap_cost!r}")
+    if lookahead not in ("value", "two-tap"):
+        raise ValueError(f"lookahead must be 'value' or 'two-tap', got {lookahead!r}")
+    vp = np.asarray(value_points)
+    if vp.shape != (2,) or not np.all(np.isfinite(vp)) or np.any(vp != np.round(vp)) or np.any(vp < 5):
+        raise ValueError(f"value_points must be two integers >= 5 (distance and rotation nodes), got {value_points!r}")
+    h = float(horizon)
+    if not np.isfinite(h) or h < 2:
+        raise ValueError(f"horizon must be a number of taps >= 2, got {horizon!r}")
+    if value_extent is not None:
+        vx = np.asarray(value_extent, dtype=float)
+        if vx.shape != (2,) or not np.all(np.isfinite(vx)) or np.any(vx <= 0):
+            raise ValueError(f"value_extent must be (distance [m], rotation [rad]), both finite and > 0, got "
+                             f"{value_extent!r}")
     table = resolve_table(table, body, surface, direct_ok=False,
                           hint=f"the {kind} planner runs on the axisymmetric table (a disk or annulus)")
     cone = _planner_cone(body, surface, device, contact_model, table, kind == "expected-distance")
@@ -683,26 +744,15 @@ def make_error_planner(kind, body, surface, device, contact_model, *, tolerance,
     if extent is None:
         extent = 2.0 * float(cone.length_bounds()[1])
     dtype = jnp.result_type(float)
-    if lookahead not in ("value", "two-tap"):
-        raise ValueError(f"lookahead must be 'value' or 'two-tap', got {lookahead!r}")
     tol = jnp.asarray(tolerance, dtype)
     value = value_ext = value_tol = horizon_ = None
     if kind == "expected-distance" and lookahead == "value":
-        vp = tuple(int(k) for k in np.atleast_1d(value_points))
-        if len(vp) != 2 or min(vp) < 5:
-            raise ValueError(f"value_points must be two integers >= 5 (distance and rotation nodes), got "
-                             f"{value_points!r}")
-        h = float(horizon)
-        if not np.isfinite(h) or h < 2:
-            raise ValueError(f"horizon must be a number of taps >= 2, got {horizon!r}")
         longest, rot = (float(v) for v in _per_tap(cone))
         if value_extent is None:
             value_extent = (2.0 * longest, min(math.pi, 4.0 * rot))
-        vx = np.asarray(value_extent, dtype=float)
-        if vx.shape != (2,) or not np.all(np.isfinite(vx)) or np.any(vx <= 0):
-            raise ValueError(f"value_extent must be (distance [m], rotation [rad]), both > 0, got {value_extent!r}")
-        value_ext, horizon_, value_tol = jnp.asarray(vx, dtype), jnp.asarray(h, dtype), tol
-        value, _, _ = value_table(cone, device, jnp.asarray(psd, dtype), tol, value_ext, horizon_, shape=vp,
+        value_ext, horizon_, value_tol = jnp.asarray(value_extent, dtype), jnp.asarray(h, dtype), tol
+        value, _, _ = value_table(cone, device, jnp.asarray(psd, dtype), tol, value_ext, horizon_,
+                                  shape=tuple(int(k) for k in vp),
                                   candidates=candidates, away=bool(away))
     return ErrorPlanner(kind, body, surface, device, contact_model, table, cone, tol,
                         jnp.asarray(e, dtype), jnp.asarray(psd, dtype), jnp.asarray(tc, dtype),

@@ -25,8 +25,10 @@ rings, much slower).
 
 ``"conservative-two-tap"`` (7.2.2, Eq. 7.2), ``"multi-tap"`` (7.2.3, Eq. 7.3, the cone
 sequence of Figs. 7.9-7.12) and ``"expected-distance"`` (beyond the thesis: each tap
-minimises the probability of missing the tolerance under the linearised error
-propagation of :func:`tapjax.tap_sensitivity`) are in
+minimises the expected number of taps to go -- a value table over the goal-centred
+distance and rotation, by value iteration -- under the linearised error propagation of
+:func:`tapjax.tap_sensitivity`; ``lookahead="two-tap"``: the probability of missing the
+tolerance within two taps, the first version) are in
 :mod:`tapjax.planning.error_planners` (their derivations there).  Their options:
 ``tolerance``, ``away`` (default True: taps away from the goal allowed, as in the thesis's
 third experiment), ``cone_margin``, ``table``; ``rotation_error`` (the error model's
@@ -36,14 +38,18 @@ aluminium-disk runs), ``levels`` (multi-tap cones built, default 12), ``points``
 grid, default 161), ``candidates`` (tap lengths per direction of the expected-distance
 planner, default 24; x1 grid of the conservative one: 8 times that), ``parameter_sd``
 (expected-distance: standard deviations of ``(mu, torque_scale, e)``, default the
-spreads of :data:`THESIS_PARAMETER_SD`), ``tap_cost`` (expected-distance: the miss
-probability one extra tap is worth, default 0.01).  They are pytrees
+spreads of :data:`THESIS_PARAMETER_SD`), ``lookahead`` (expected-distance: ``"value"``,
+the default, or ``"two-tap"``), ``value_points`` (its value table's distance and
+rotation nodes, default ``(49, 61)``), ``value_extent`` (the table's ``(distance [m],
+rotation [rad])`` range, default twice the longest tap and four times the largest
+rotation of one tap), ``horizon`` (the value's cap [taps], default 12), ``tap_cost``
+(``lookahead="two-tap"``: the miss probability one extra tap is worth, default 0.01).  They are pytrees
 (:class:`~tapjax.planning.error_planners.ErrorPlanner`) called as ``plan(pose, goal,
 tolerance=None)``: a new tolerance is traced (no recompilation).
 
 Every ``Tap`` carries ``taps_left``: the taps the plan expects to need from this pose
-(0 done, 1 the goal directly, 2 a two-tap plan, ``k`` the multi-tap cone, ``-1`` unknown
-or failed); :func:`tapjax.simulate_positioning` counts a *replan* where it does not fall
+(0 done, 1 the goal directly, 2 a two-tap plan, ``k`` the multi-tap cone, the rounded
+expected taps to go of the expected-distance value rule, ``-1`` unknown or failed); :func:`tapjax.simulate_positioning` counts a *replan* where it does not fall
 by one per tap.
 """
 
