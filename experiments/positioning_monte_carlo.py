@@ -32,7 +32,13 @@ The world, per tap (standard deviations; sources):
 The planners' error models: conservative two-tap ``e_theta = 0.25`` (Eq. 7.2; twice
 the rotation spread of Table 6.8), multi-tap ``e_x = 0.1 deg/mm`` (Eq. 7.3; about twice
 Table 6.8's rotation spread per translation), expected-distance: the world's spreads
-(device errors and ``parameter_sd``) propagated through jacfwd of the tap.
+(device errors and ``parameter_sd``) propagated through jacfwd of the tap, each tap
+minimising the expected taps to go of its value table (``lookahead="value"``; its first
+version, the two-tap lookahead, is printed beside it in the full run).  The full run also
+prints the floor of each task (the fewest exact taps that can make it: 10 deg in 10 mm
+lies outside one tap's cone) and whether the expected-distance planner needs fewer taps
+(median, p90, mean) than every thesis planner that reaches the goal.  ``--only LABELS``
+(row labels separated by ``;``) runs some rows only.
 
 Figures (``run(..., quick)`` writes them; ``--plot DIR`` of the command line too): one
 run per planner in the style of Figs. 7.4-7.15 (Cartesian view, the goal to the right of
@@ -55,6 +61,7 @@ THESIS = "Sec. 7.1-7.2 (Figs. 7.3-7.14), Sec. 7.3.1 (Fig. 7.15): positioning exp
 
 TASK = (0.010, math.radians(10.0))
 HARD_ROTATION = math.radians(25.0)  # a harder task (full run only): 10 mm with 25 deg
+TWO_TAP = "expected-distance (two-tap lookahead)"  # the first version (rows of the full run)
 AIM = 0.7  # rows "aim": the planner's tolerance is this fraction of the task's (success still judged at 1 mm / 1 deg)
 TOL = (1e-3, math.radians(1.0))
 MAX_TAPS = 12
@@ -68,6 +75,7 @@ THESIS_SAYS = {
     "conservative-two-tap": "not as good as exact: most runs about 5 taps, worst 11 (Fig. 7.8)",
     "multi-tap": "most consistent: all but one run 5 taps, no replanning",
     "expected-distance": "(not in the thesis)",
+    "expected-distance (two-tap lookahead)": "(not in the thesis; the first version)",
     "round 10 mm / 5 deg": "goal always reached; typically 5-6 taps",
     "round 15 mm / 10 deg": "goal always reached; typically 5-6 taps (Fig. 7.15)",
 }
@@ -131,6 +139,11 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
         else:
             planners[kind] = tj.planner(kind, **opts)
         timing[kind] = {"make": time.perf_counter() - t0}
+    if "expected-distance" in planners and not quick:
+        # the first version of the uncertainty-aware planner (two-tap lookahead), same cone
+        planners[TWO_TAP] = planners["expected-distance"].replace(lookahead="two-tap")
+        timing[TWO_TAP] = {"make": 0.0}
+        kinds = kinds + (TWO_TAP,)
 
     @jax.jit
     def sim(plan, dev, nz, st, g, k):  # every planner is a pytree: one program per kind
@@ -154,6 +167,8 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
     configs += [] if quick else [(f"{k} + vision, aim {AIM:g}", k, world_dev, noise_vision)
                                  for k in ("multi-tap", "expected-distance")]
     configs += [] if quick else [(f"{k} @ 25 deg", k, world_dev, noise) for k in tj.PLANNER_KINDS]
+    configs += [] if quick else [(TWO_TAP, TWO_TAP, world_dev, noise), (f"{TWO_TAP} @ 25 deg", TWO_TAP, world_dev, noise)]
+    configs = [c for c in configs if c[1] in planners]
     if only is not None:
         configs = [c for c in configs if c[0] in only]
     sims = {}
@@ -166,7 +181,8 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
         t0 = time.perf_counter()
         plan = planners[kind]
         if ", aim " in label:
-            plan = plan.replace(tolerance=plan.tolerance * AIM)
+            # the expected-distance value table is built for a tolerance: rebuilt for the aim
+            plan = plan.with_tolerance(plan.tolerance * AIM)
         r = jax.block_until_ready(sims[kind](plan, dev, nz, start, g_cfg, keys))
         dt = time.perf_counter() - t0
         st = _stats(r, MAX_TAPS)
@@ -194,19 +210,33 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
                  "batch, its time below)")
     for kind in kinds:
         tm = timing[kind]
+        if "compile" not in tm:  # made, none of its rows run (--only)
+            continue
         lines.append(f"  {kind}: planner made in {tm['make']:.1f} s, closed loop compiled in "
                      f"{tm.get('compile', float('nan')):.1f} s ({n} runs, {min(LANES, n)} lanes)")
-    if not quick and only is None:
-        ed, mt = results["expected-distance"][1], results["multi-tap"][1]
-        ex, co = results["exact-two-tap"][1], results["conservative-two-tap"][1]
-        lines.append(f"expected-distance vs thesis planners: median taps {ed['median']:.0f} vs {ex['median']:.0f} "
-                     f"(exact) {co['median']:.0f} (conservative) {mt['median']:.0f} (multi-tap); p90 {ed['p90']:.0f} "
-                     f"vs {ex['p90']:.0f} / {co['p90']:.0f} / {mt['p90']:.0f}; mean {ed['mean']:.2f} vs "
-                     f"{ex['mean']:.2f} / {co['mean']:.2f} / {mt['mean']:.2f}")
-        h = {k: results[f"{k} @ 25 deg"][1] for k in tj.PLANNER_KINDS}
-        lines.append("harder task (10 mm with 25 deg, about 3.5 one-tap rotations; same world), median / mean / p90 "
-                     "taps and success: " + "; ".join(f"{k} {v['median']:.0f} / {v['mean']:.2f} / {v['p90']:.0f}, "
-                                                     f"{100 * v['success']:.1f} %" for k, v in h.items()))
+    if "expected-distance" in planners:
+        lines += _floor_lines(planners["expected-distance"].cone)
+        ev = planners["expected-distance"]
+        if getattr(ev, "value", None) is not None:
+            for name, rot in (("thesis task", TASK[1]), ("harder task", HARD_ROTATION)):
+                v = float(ev.value_of(jnp.zeros(3), jnp.array([TASK[0], 0.0, rot])))
+                lines.append(f"expected-distance value table: {v:.2f} expected taps to go for the {name} "
+                             f"({TASK[0] * 1e3:.0f} mm with {math.degrees(rot):.0f} deg)")
+    for suffix, name in (("", "thesis task 10 mm with 10 deg"), (" @ 25 deg", "harder task 10 mm with 25 deg")):
+        thesis_rows = {k: results[f"{k}{suffix}"][1] for k in ("exact-two-tap", "conservative-two-tap", "multi-tap")
+                       if f"{k}{suffix}" in results}
+        if f"expected-distance{suffix}" not in results or not thesis_rows:
+            continue
+        ed = results[f"expected-distance{suffix}"][1]
+        reached = {k: v for k, v in thesis_rows.items() if v["success"] > 0}
+        cmp = {q: all(ed[q] < v[q] for v in reached.values()) for q in ("median", "p90", "mean")}
+        lines.append(f"{name}: expected-distance (value) median / mean / p90 / worst {ed['median']:.0f} / "
+                     f"{ed['mean']:.2f} / {ed['p90']:.0f} / {ed['worst']}, success {100 * ed['success']:.1f} %; "
+                     + "; ".join(f"{k} {v['median']:.0f} / {v['mean']:.2f} / {v['p90']:.0f} / {v['worst']}, "
+                                 f"{100 * v['success']:.1f} %" for k, v in thesis_rows.items())
+                     + f" -- fewer taps than every thesis planner that reaches the goal: median "
+                     f"{'yes' if cmp['median'] else 'no'}, p90 {'yes' if cmp['p90'] else 'no'}, mean "
+                     f"{'yes' if cmp['mean'] else 'no'}")
     if not quick and only is None:
         lines += _square_rows(tj, jax, jnp, out, progress)
     files = [write_csv(out / "summary.csv", ["config", "planner", "runs", "success", "success_within_10", "median_taps",
@@ -219,6 +249,49 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
         lines.append(f"figures failed: {type(err).__name__}: {err}")
     return {"name": NAME, "thesis": THESIS, "lines": lines, "files": files,
             "stats": {k: v[1] for k, v in results.items()}}
+
+
+def _floor_lines(cone):
+    """The fewest exact taps along the start-goal line for each task (no errors): k taps
+    of lengths in the device's range with rotations within the cone (each at most ``c L``
+    and the speed range's limit at that ratio), net translation ``D``; a brute-force
+    search over tap lengths."""
+    import jax.numpy as jnp
+
+    lo, _ = (float(v) for v in cone.length_bounds())
+    r = np.linspace(0.0, float(cone.c), 400)
+    _, hi = (np.asarray(v) for v in cone.translation_range(jnp.asarray(r)))
+    L = np.linspace(lo, np.nanmax(hi), 1200)
+    # the largest rotation of one tap of length L: max r L over the ratios whose range reaches L
+    rot = np.max(np.where(L[:, None] <= hi[None, :] * (1 + 1e-12), r[None, :] * L[:, None], -np.inf), axis=1)
+
+    def best(k, D):
+        """The largest rotation k taps can make with net translation D (signed lengths)."""
+        s = np.concatenate([-L[::-1], L])
+        rs = np.concatenate([rot[::-1], rot])
+        if k == 1:
+            return float(np.interp(D, L, rot, left=-np.inf, right=-np.inf))
+        if k == 2:
+            # s1 + s2 = D: s2 interpolated on the signed grid
+            s2 = D - s
+            ok = (np.abs(s2) >= lo) & (np.abs(s2) <= L[-1])
+            return float(np.max(np.where(ok, rs + np.interp(np.abs(s2), L, rot), -np.inf)))
+        s1, s2 = np.meshgrid(s[::4], s[::4], indexing="ij")
+        r12 = np.add.outer(rs[::4], rs[::4])
+        s3 = D - s1 - s2
+        ok = (np.abs(s3) >= lo) & (np.abs(s3) <= L[-1])
+        return float(np.max(np.where(ok, r12 + np.interp(np.abs(s3), L, rot), -np.inf)))
+
+    lines = []
+    for name, (D, A) in (("thesis task", TASK), ("harder task", (TASK[0], HARD_ROTATION))):
+        m = [best(k, D) for k in (1, 2, 3)]
+        k_min = next((k for k, v in zip((1, 2, 3), m) if v >= A), None)
+        lines.append(f"floor, {name} ({D * 1e3:.0f} mm with {math.degrees(A):.0f} deg; cone {math.degrees(float(cone.c)) / 1e3:.2f}"
+                     f" deg/mm): the most rotation of 1 / 2 / 3 exact taps with net {D * 1e3:.0f} mm is "
+                     + " / ".join(f"{math.degrees(v):.1f}" for v in m) + " deg, so no planner can make it in fewer than "
+                     f"{k_min if k_min else '> 3'} taps" + (f" (and {k_min} only with {math.degrees(m[k_min - 1] - A):.1f} deg "
+                                                             f"to spare)" if k_min else ""))
+    return lines
 
 
 def _square_rows(tj, jax, jnp, out, progress, n=SQUARE_RUNS):
@@ -261,7 +334,8 @@ def _square_rows(tj, jax, jnp, out, progress, n=SQUARE_RUNS):
 
 
 def _slug(label):
-    return label.replace(" + ", "_").replace(" / ", "_").replace(",", "").replace("@", "at").replace(" ", "_")
+    return (label.replace(" + ", "_").replace(" / ", "_").replace(",", "").replace("@", "at").replace("(", "")
+            .replace(")", "").replace(" ", "_"))
 
 
 def _frame(start, goal):
@@ -418,6 +492,8 @@ if __name__ == "__main__":
     p = argparse.ArgumentParser(description=f"tapjax experiment: {NAME}")
     p.add_argument("--quick", action="store_true", help="24 runs of the multi-tap planner (used by the tests)")
     p.add_argument("--out", "--plot", dest="out", default=f"results/{NAME}", help="output directory (figures, csv)")
+    p.add_argument("--only", default=None, help="row labels to run, separated by ';' (e.g. 'multi-tap;multi-tap @ 25 deg')")
     a = p.parse_args()
-    for line in run(Path(a.out), a.quick, progress=lambda x: print(x, flush=True))["lines"]:
+    only = None if a.only is None else [x.strip() for x in a.only.split(";")]
+    for line in run(Path(a.out), a.quick, progress=lambda x: print(x, flush=True), only=only)["lines"]:
         print(line)

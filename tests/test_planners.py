@@ -4,10 +4,12 @@
 Fast tests check the planners' geometry on a synthetic ratio grid against brute force
 (the conservative interval against sampled first taps, the multi-tap cones against a
 search for a tap whose whole error segment lands in the next cone) and the Gaussian
-tolerance probability against sampling.  Slow tests (one module fixture: the table and
-the three planners) execute planned taps with tapjax.tap, check the conservative error
-segment with one_tap_reachable, the expected-distance covariance against Monte Carlo
-of tapjax.offset_tap, and a batched closed loop."""
+tolerance probability against sampling, and the expected-distance value table (on a
+synthetic cone) against its Bellman equation and the noise-free one-tap set.  Slow tests
+(one module fixture: the table and the three planners) execute planned taps with
+tapjax.tap, check the conservative error segment with one_tap_reachable, the
+expected-distance covariance against Monte Carlo of tapjax.offset_tap, its expected taps
+to go against closed-loop runs, and a batched closed loop."""
 
 import math
 
@@ -308,6 +310,39 @@ def test_expected_distance_covariance_against_monte_carlo(plans):
     tol = jnp.array([0.3e-3, 0.1 * DEG])
     hit = np.mean((np.hypot(err[:, 0], err[:, 1]) <= 0.3e-3) & (np.abs(err[:, 2]) <= 0.1 * DEG))
     assert float(ep.hit_probability(jnp.asarray(S), tol)) == pytest.approx(hit, abs=0.1)
+
+
+@pytest.mark.slow
+def test_expected_taps_agree_with_the_closed_loop(plans):
+    """The expected-distance value (expected taps to go under the linearised model) at the
+    start of a task that needs at least three taps (10 mm with 25 deg) against the mean
+    taps of closed-loop runs in a world drawing the errors the model assumes (the device's
+    spreads and THESIS_PARAMETER_SD): within 3 Monte-Carlo standard errors plus 0.1 tap
+    (an allowance for the linearisation, the Gaussian quadrature and the table's
+    interpolation).  A tolerance the table was not built for falls back to the two-tap
+    rule (taps_left 1 or 2); with_tolerance rebuilds the table for it."""
+    _, ps = plans
+    plan = ps["expected-distance"]
+    goal = jnp.array([0.01, 0.0, 25 * DEG])
+    expected = float(plan.value_of(jnp.zeros(3), goal))
+    first = plan(jnp.zeros(3), goal)
+    assert int(first.taps_left) == round(expected) >= 3
+    n = 96
+    noise = tj.PositioningNoise(mu=0.03, torque_scale=0.1, e=0.02)
+    psd = np.asarray(plan.parameter_sd)
+    np.testing.assert_allclose(psd, [0.03 * float(SURF.mu), 0.1 * float(SURF.torque_scale), 0.02])
+    runs = jax.jit(lambda k: tj.simulate_positioning_batch(plan, BODY, SURF, WORLD_DEV, jnp.zeros((n, 3)), goal, k,
+                                                           contact_model=MODEL, noise=noise, max_taps=10,
+                                                           lanes=32))(jax.random.split(jax.random.PRNGKey(7), n))
+    taps = np.asarray(runs.taps)
+    assert np.all(np.asarray(runs.success))
+    se = taps.std(ddof=1) / math.sqrt(n)
+    assert abs(taps.mean() - expected) <= 3 * se + 0.1, (taps.mean(), expected, se)
+    tight = jnp.array([0.5e-3, 0.5 * DEG])
+    assert int(plan(jnp.zeros(3), goal, tight).taps_left) in (1, 2)
+    rebuilt = plan.with_tolerance(tight)
+    assert float(rebuilt.value_of(jnp.zeros(3), goal)) >= expected
+    assert int(rebuilt(jnp.zeros(3), goal).taps_left) >= 3
 
 
 @pytest.mark.slow
