@@ -105,8 +105,9 @@ is constant for a given translation whatever the rotation.  The ellipse is the s
     tolerance (traced: ``plan(pose, goal, tolerance)``, or the field replaced) falls back
     to the two-tap rule below for that call (same compiled program), and
     :meth:`ErrorPlanner.with_tolerance` rebuilds the table for a new tolerance.  Cost:
-    the table is about 20 s of value iteration on one core, once per planner; a plan
-    evaluates about 480 candidates at 27 nodes each.
+    the table is 20-30 s of value iteration (compilation included) on one core of a
+    small shared machine, once per planner; a plan evaluates 481 candidates at 27 nodes
+    each.
 
     ``lookahead="two-tap"`` (the first version): the score of a candidate is the
     probability of missing the tolerance after it (the direct tap) or after it and the
@@ -142,7 +143,7 @@ from .._core.pytree import pytree_dataclass
 from .._core.status import RESULTS
 from ._tap_plan import THESIS_PARAMETER_SD, goal_offset, masked_tap, plan_arguments, resolve_table
 from .backprojection import ReachableCone, reachable_cone
-from .reachability import scale_unit_tap
+from .reachability import scale_unit_tap, wrap_angle
 from .sensitivity import nominal_tap
 
 __all__ = ["ErrorPlanner", "tap_covariance", "hit_probability", "multi_tap_cones",
@@ -298,7 +299,6 @@ class ErrorPlanner:
         if self.value is None:
             raise ValueError("value_of needs the expected-distance planner with lookahead='value'")
         d = jnp.asarray(goal) - jnp.asarray(pose)
-        from .reachability import wrap_angle
         return value_at(self.value, self.value_extent, self.cone, jnp.hypot(d[0], d[1]), wrap_angle(d[2]))
 
     @property
