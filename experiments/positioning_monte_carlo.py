@@ -167,7 +167,8 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
     configs += [] if quick else [(f"{k} + vision, aim {AIM:g}", k, world_dev, noise_vision)
                                  for k in ("multi-tap", "expected-distance")]
     configs += [] if quick else [(f"{k} @ 25 deg", k, world_dev, noise) for k in tj.PLANNER_KINDS]
-    configs += [] if quick else [(TWO_TAP, TWO_TAP, world_dev, noise), (f"{TWO_TAP} @ 25 deg", TWO_TAP, world_dev, noise)]
+    configs += [] if quick else [(TWO_TAP, TWO_TAP, world_dev, noise),
+                                 (f"{TWO_TAP} @ 25 deg", TWO_TAP, world_dev, noise)]
     configs = [c for c in configs if c[1] in planners]
     if only is not None:
         configs = [c for c in configs if c[0] in only]
@@ -286,11 +287,11 @@ def _floor_lines(cone):
     for name, (D, A) in (("thesis task", TASK), ("harder task", (TASK[0], HARD_ROTATION))):
         m = [best(k, D) for k in (1, 2, 3)]
         k_min = next((k for k, v in zip((1, 2, 3), m) if v >= A), None)
-        lines.append(f"floor, {name} ({D * 1e3:.0f} mm with {math.degrees(A):.0f} deg; cone {math.degrees(float(cone.c)) / 1e3:.2f}"
-                     f" deg/mm): the most rotation of 1 / 2 / 3 exact taps with net {D * 1e3:.0f} mm is "
-                     + " / ".join(f"{math.degrees(v):.1f}" for v in m) + " deg, so no planner can make it in fewer than "
-                     f"{k_min if k_min else '> 3'} taps" + (f" (and {k_min} only with {math.degrees(m[k_min - 1] - A):.1f} deg "
-                                                             f"to spare)" if k_min else ""))
+        spare = f" (and {k_min} only with {math.degrees(m[k_min - 1] - A):.1f} deg to spare)" if k_min else ""
+        lines.append(f"floor, {name} ({D * 1e3:.0f} mm with {math.degrees(A):.0f} deg; cone "
+                     f"{math.degrees(float(cone.c)) / 1e3:.2f} deg/mm): the most rotation of 1 / 2 / 3 exact taps with "
+                     f"net {D * 1e3:.0f} mm is " + " / ".join(f"{math.degrees(v):.1f}" for v in m)
+                     + f" deg, so no planner can make it in fewer than {k_min if k_min else '> 3'} taps{spare}")
     return lines
 
 
@@ -492,7 +493,8 @@ if __name__ == "__main__":
     p = argparse.ArgumentParser(description=f"tapjax experiment: {NAME}")
     p.add_argument("--quick", action="store_true", help="24 runs of the multi-tap planner (used by the tests)")
     p.add_argument("--out", "--plot", dest="out", default=f"results/{NAME}", help="output directory (figures, csv)")
-    p.add_argument("--only", default=None, help="row labels to run, separated by ';' (e.g. 'multi-tap;multi-tap @ 25 deg')")
+    p.add_argument("--only", default=None,
+                   help="row labels to run, separated by ';' (e.g. 'multi-tap;multi-tap @ 25 deg')")
     a = p.parse_args()
     only = None if a.only is None else [x.strip() for x in a.only.split(";")]
     for line in run(Path(a.out), a.quick, progress=lambda x: print(x, flush=True), only=only)["lines"]:
