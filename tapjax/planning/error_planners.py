@@ -56,28 +56,70 @@ is constant for a given translation whatever the rotation.  The ellipse is the s
     towards the largest cone (the landing deepest inside it; ``taps_left = -1``).
 
 ``"expected-distance"`` (beyond the thesis)
-    Each candidate tap (a fixed set: signed translations ``s`` on a grid in the device's
-    range times rotations across the cone, plus the direct tap to the goal) gets the
-    linearised covariance of its landing pose, ``Sigma = J_s C_s J_s^T + J_p C_p
-    J_p^T``: ``J_s`` the Jacobian of the tap with respect to the striker's ``(i, j,
-    beta)`` (jacfwd through :func:`tapjax.offset_tap`, :func:`tapjax.tap_sensitivity`,
-    tabulated per ratio), the speed column ``2 F sigma_v`` (the displacement ``F`` scales
-    with the striker speed squared), ``J_p`` with respect to ``(mu, torque_scale, e)``;
-    ``C_s`` from the device's ``placement_sd``, ``angle_sd``, ``speed_sd`` and its
-    ``resolution`` (a uniform rounding of step ``h`` has variance ``h^2 / 12``), ``C_p``
-    the ``parameter_sd`` given (e.g. from a fit).  By trajectory scaling the striker
-    Jacobian of a tap of length ``L`` at a fixed ratio is affine in ``L`` (``L J_a(r) +
-    J_b(r)``: the geometric part scales with the speed squared, the deceleration part
-    ``-2 k Psi d travel`` does not) and the parameter Jacobian linear in ``L``.  The
-    score of a candidate is the probability of missing the tolerance after it (the direct
-    tap) or after it and the direct tap from its landing (a two-tap plan): ``1 -
-    P_reach P_hit`` with ``P_hit`` the Gaussian probability of the tolerance box (position
+    The linearised error model.  Each candidate tap (a fixed set: signed translations
+    ``s`` on a grid in the device's range times rotations across the cone, plus the
+    direct tap to the goal) gets the linearised covariance of its landing pose, ``Sigma =
+    J_s C_s J_s^T + J_p C_p J_p^T``: ``J_s`` the Jacobian of the tap with respect to the
+    striker's ``(i, j, beta)`` (jacfwd through :func:`tapjax.offset_tap`,
+    :func:`tapjax.tap_sensitivity`, tabulated per ratio), the speed column ``2 F
+    sigma_v`` (the displacement ``F`` scales with the striker speed squared), ``J_p``
+    with respect to ``(mu, torque_scale, e)``; ``C_s`` from the device's
+    ``placement_sd``, ``angle_sd``, ``speed_sd`` and its ``resolution`` (a uniform
+    rounding of step ``h`` has variance ``h^2 / 12``), ``C_p`` the ``parameter_sd`` given
+    (e.g. from a fit).  By trajectory scaling the striker Jacobian of a tap of length
+    ``L`` at a fixed ratio is affine in ``L`` (``L J_a(r) + J_b(r)``: the geometric part
+    scales with the speed squared, the deceleration part ``-2 k Psi d travel`` does not)
+    and the parameter Jacobian linear in ``L``.
+
+    ``lookahead="value"`` (the default): each tap minimises the *expected number of
+    taps to go* under that model.  The state after a tap, re-expressed along the new
+    line to the goal, is again a distance and a rotation (``D' = |(u' + e_x, e_y)|``,
+    ``A'``: a lateral error only turns the line), so the expected taps to go are a
+    function ``V(D, |A|)`` (mirror symmetry in ``A``), tabulated once per planner on a
+    grid of ``value_points = (49, 61)`` nodes over ``value_extent`` (default twice the
+    longest tap and four times the largest rotation of one tap, at most pi; the nodes
+    three times denser at 0 than at the far end, :func:`value_grid`) by value iteration
+    (:func:`value_table`, Jacobi sweeps from ``V = horizon`` until no node changes by
+    more than 1e-7, at most 100 sweeps; 9 to 10 for the thesis set-up):
+
+    ``V = 0`` inside the tolerance; elsewhere ``V = min(horizon, min_taps Q)``, ``Q = 1 +
+    (1 - P_in) E[max(V(D', A'), 1)]``,
+
+    ``P_in`` the Gaussian probability of landing inside the tolerance
+    (:func:`box_probability`: the disk's chord averaged over the lateral error, position
+    and rotation taken as independent) and the expectation over the Gaussian landing by the
+    27-node Gauss-Hermite rule (3 per dimension, nodes ``mean + chol(Sigma) z``) of the
+    bilinearly interpolated table (``max(V, 1)``: a landing outside the tolerance needs
+    at least one more tap; the hit itself is ``P_in``).  Beyond the grid the value is
+    that at its edge plus the taps the excess needs at least (excess distance over the
+    longest tap, excess rotation over the largest rotation of one tap): far states still
+    approach.  The candidate taps: ``candidates`` lengths (geometric, from the shortest
+    tap every ratio allows to the longest at any ratio) each way, 9 rotations across the
+    largest that the cone and the speed range allow at that length, the rotation that
+    leaves the least to turn, and the direct tap.  ``plan(pose, goal)`` evaluates ``Q``
+    of the same candidates from the pose's ``(D, A)`` with the table and makes the tap
+    of least ``Q`` (ties: the landing nearest the goal, 1e-7 of its normalised squared
+    distance); ``taps_left`` is ``Q`` rounded (at least 1; ``-1`` where ``Q`` reaches
+    ``horizon``, default 12: not expected within it).  The table depends on the
+    tolerance: it is built for the planner's (``value_tolerance``); a call with another
+    tolerance (traced: ``plan(pose, goal, tolerance)``, or the field replaced) falls back
+    to the two-tap rule below for that call (same compiled program), and
+    :meth:`ErrorPlanner.with_tolerance` rebuilds the table for a new tolerance.  Cost:
+    the table is 20-30 s of value iteration (compilation included) on one core of a
+    small shared machine, once per planner; a plan evaluates 481 candidates at 27 nodes
+    each.
+
+    ``lookahead="two-tap"`` (the first version): the score of a candidate is the
+    probability of missing the tolerance after it (the direct tap) or after it and the
+    direct tap from its landing (a two-tap plan): ``1 - P_reach P_hit`` with ``P_hit``
+    the Gaussian probability of the tolerance box (:func:`hit_probability`: position
     ``1 - exp(-tol_x^2 / (S_xx + S_yy))``, exact for an isotropic spread; rotation
     ``erf(tol_theta / sqrt(2 S_tt))``) of the last tap's covariance and ``P_reach`` that
     of the landing lying inside the reachable cone and the speed range (the linearised
     margins under the first tap's covariance); plus ``tap_cost`` per tap (default 0.01)
     and a small pull towards the goal (expected squared normalised distance, 1e-4), so
-    that far states still approach.  ``taps_left`` is 1 or 2.
+    that far states still approach.  ``taps_left`` is 1 or 2.  Its lookahead of two taps
+    replans every tap where the goal needs more (the harder task of the Monte Carlo).
 
 Frames and units: poses world ``(x, y, theta)`` [m, m, rad]; the returned :class:`Tap`
 as in :mod:`tapjax.planning.planners`.  Failure: no feasible candidate or a strike the
@@ -94,17 +136,18 @@ import math
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.scipy.special import erf
 
 from .._core.pytree import pytree_dataclass
 from .._core.status import RESULTS
 from ._tap_plan import THESIS_PARAMETER_SD, goal_offset, masked_tap, plan_arguments, resolve_table
 from .backprojection import ReachableCone, reachable_cone
-from .reachability import scale_unit_tap
+from .reachability import scale_unit_tap, wrap_angle
 from .sensitivity import nominal_tap
 
 __all__ = ["ErrorPlanner", "tap_covariance", "hit_probability", "multi_tap_cones",
-           "conservative_interval"]
+           "conservative_interval", "value_table", "value_grid", "value_at", "box_probability"]
 
 _SLACK = 1e-9
 _NEG = -1.0e3  # "no cone here" (a finite stand-in for -inf that interpolates safely) [rad]
@@ -198,7 +241,7 @@ def _level(H, u_grid_, u, a_abs):
     return jnp.where(jnp.any(inside), jnp.argmax(inside), H.shape[0])
 
 
-@pytree_dataclass(static=("kind", "levels", "points", "candidates", "away"))
+@pytree_dataclass(static=("kind", "levels", "points", "candidates", "away", "lookahead"))
 class ErrorPlanner:
     """A planner of :mod:`tapjax.planning.error_planners` (``plan(pose, goal, tolerance=None)
     -> Tap``; made by :func:`tapjax.make_planner`).  A pytree: its numbers are leaves of
@@ -216,10 +259,15 @@ class ErrorPlanner:
     parameter_sd: jax.Array
     tap_cost: jax.Array
     extent: jax.Array
+    value: jax.Array = None
+    value_extent: jax.Array = None
+    value_tolerance: jax.Array = None
+    horizon: jax.Array = None
     levels: int = 12
     points: int = 161
     candidates: int = 24
     away: bool = True
+    lookahead: str = "value"
 
     def __call__(self, pose, goal, tolerance=None):
         return _plan(self, *plan_arguments(self, pose, goal, tolerance))
@@ -229,6 +277,29 @@ class ErrorPlanner:
         tol = self.tolerance if tolerance is None else jnp.asarray(tolerance)
         u = u_grid(self.points, self.extent)
         return u, multi_tap_cones(self.cone, u, self.rotation_error, tol, self.levels)
+
+    def with_tolerance(self, tolerance):
+        """The same planner for another ``tolerance`` (position [m], angle [rad]): the
+        expected-distance planner's value table rebuilt for it (value iteration only; the
+        cone and its Jacobians are kept; the closed loop compiled for this planner runs it
+        without recompiling).  Other kinds: only the tolerance replaced."""
+        tol = jnp.asarray(tolerance, self.tolerance.dtype)
+        if tol.shape != (2,):
+            raise ValueError(f"tolerance must be (position [m], angle [rad]), got {tolerance!r}")
+        if self.value is None:
+            return self.replace(tolerance=tol)
+        V, _, _ = value_table(self.cone, self.device, self.parameter_sd, tol, self.value_extent, self.horizon,
+                              shape=self.value.shape, candidates=self.candidates, away=self.away)
+        return self.replace(tolerance=tol, value_tolerance=tol, value=V)
+
+    def value_of(self, pose, goal):
+        """The value table at ``goal - pose`` (world poses): the expected taps to go of the
+        value rule (0 inside the tolerance it was built for; expected-distance with
+        ``lookahead="value"`` only)."""
+        if self.value is None:
+            raise ValueError("value_of needs the expected-distance planner with lookahead='value'")
+        d = jnp.asarray(goal) - jnp.asarray(pose)
+        return value_at(self.value, self.value_extent, self.cone, jnp.hypot(d[0], d[1]), wrap_angle(d[2]))
 
     @property
     def grid(self):
@@ -343,8 +414,10 @@ def _multi(P, D, A, tol):
     return s_pick, t_pick, jnp.where(direct_now, 1, taps_left), jnp.any(reach)
 
 
-def _expected(P, D, A, tol):
-    """``(s, t, taps_left, found)`` of the expected-distance planner."""
+def _expected_two_tap(P, D, A, tol):
+    """``(s, t, taps_left, found)`` of the expected-distance planner's two-tap lookahead
+    (``lookahead="two-tap"``, and the fallback for a tolerance the value table was not built
+    for)."""
     cone, dev = P.cone, P.device
     c = cone.c
     lo_all, hi_all = cone.length_bounds()
@@ -398,6 +471,212 @@ def _expected(P, D, A, tol):
     return s_c[pick], t_c[pick], jnp.where(is_direct[pick], 1, 2), jnp.any(ok)
 
 
+# ----------------------------------------------------------------------------- value
+
+# Gauss-Hermite (probabilists') rule of 3 points per dimension, tensor product in 3-D:
+# 27 nodes and weights of the standard normal (exact for polynomials of degree <= 5).
+_GH_X, _GH_W = np.polynomial.hermite_e.hermegauss(3)
+_GH_W = _GH_W / _GH_W.sum()
+_GH_NODES = np.stack(np.meshgrid(_GH_X, _GH_X, _GH_X, indexing="ij"), -1).reshape(-1, 3)
+_GH_WEIGHTS = np.prod(np.stack(np.meshgrid(_GH_W, _GH_W, _GH_W, indexing="ij"), -1).reshape(-1, 3), -1)
+_ROTATIONS = 9  # rotation candidates per tap length (fractions -1..1 of the largest)
+_TIE = 1e-7  # weight of the tie-break (normalised squared distance of the landing) [taps]
+
+
+def value_grid(points: int, extent):
+    """The nodes of one axis of the value table: ``points`` nodes on ``[0, extent]``,
+    ``x = extent (w + w^2) / 2`` for ``w`` uniform on ``[0, 1]`` (three times denser at 0
+    than at ``extent``)."""
+    w = jnp.linspace(0.0, 1.0, points)
+    return extent * 0.5 * (w + w * w)
+
+
+def _grid_position(x, extent, points):
+    """``(i, f)``: the cell ``[i, i + 1]`` of :func:`value_grid` holding ``x`` (clamped to
+    the grid) and the fraction ``f`` of the way across it (the inverse map is exact)."""
+    q = jnp.clip(x / extent, 0.0, 1.0)
+    w = 0.5 * (jnp.sqrt(1.0 + 8.0 * q) - 1.0)
+    g = w * (points - 1)
+    i = jnp.clip(jnp.floor(g), 0, points - 2).astype(jnp.int32)
+    x0 = value_grid(points, extent)  # small: the cell's ends exactly as the nodes
+    lo, hi = x0[i], x0[i + 1]
+    f = jnp.clip((jnp.minimum(x, extent) - lo) / (hi - lo), 0.0, 1.0)
+    return i, f
+
+
+def _per_tap(cone):
+    """``(longest, rotation)``: the longest tap [m] and the largest rotation of one tap
+    [rad] of the cone and the device's speed range."""
+    r = jnp.minimum(cone.ratios, cone.c)
+    _, hi = cone.translation_range(r)
+    ok = cone.usable & jnp.isfinite(hi)
+    return jnp.max(jnp.where(ok, hi, 0.0)), jnp.max(jnp.where(ok, r * hi, 0.0))
+
+
+def value_at(V, extent, cone, D, A):
+    """The value table ``V`` ((nD, nA) over :func:`value_grid` nodes of ``extent = (D_max
+    [m], A_max [rad])``) at the states ``(D, |A|)`` (any shape), bilinear; beyond the grid
+    the value at its edge plus the taps the excess needs at least (the excess distance
+    over the longest tap, the excess rotation over the largest rotation of one tap)."""
+    nD, nA = V.shape
+    D = jnp.abs(D)
+    A = jnp.abs(A)
+    i, fi = _grid_position(D, extent[0], nD)
+    j, fj = _grid_position(A, extent[1], nA)
+    v = (V[i, j] * (1 - fi) * (1 - fj) + V[i + 1, j] * fi * (1 - fj) + V[i, j + 1] * (1 - fi) * fj
+         + V[i + 1, j + 1] * fi * fj)
+    longest, rot = _per_tap(cone)
+    return v + jnp.maximum(D - extent[0], 0.0) / longest + jnp.maximum(A - extent[1], 0.0) / rot
+
+
+def _chol3(S):
+    """Lower Cholesky factor of symmetric positive semidefinite (..., 3, 3) (zero pivots
+    give zero columns: no NaN for a singular or zero covariance)."""
+    def safe_div(a, b):
+        return jnp.where(b > 0, a / jnp.where(b > 0, b, 1.0), 0.0)
+    l00 = jnp.sqrt(jnp.maximum(S[..., 0, 0], 0.0))
+    l10 = safe_div(S[..., 1, 0], l00)
+    l20 = safe_div(S[..., 2, 0], l00)
+    l11 = jnp.sqrt(jnp.maximum(S[..., 1, 1] - l10**2, 0.0))
+    l21 = safe_div(S[..., 2, 1] - l20 * l10, l11)
+    l22 = jnp.sqrt(jnp.maximum(S[..., 2, 2] - l20**2 - l21**2, 0.0))
+    z = jnp.zeros_like(l00)
+    return jnp.stack([jnp.stack([l00, z, z], -1), jnp.stack([l10, l11, z], -1), jnp.stack([l20, l21, l22], -1)], -2)
+
+
+_GH5_X, _GH5_W = np.polynomial.hermite_e.hermegauss(5)
+_GH5_W = _GH5_W / _GH5_W.sum()
+
+
+def box_probability(u, a, S, tolerance):
+    """Gaussian probability that a landing of mean ``(u, 0, a)`` (line frame: ``u`` [m]
+    along the line from the goal, ``a`` [rad] the rotation from the goal's) and covariance
+    ``S`` (..., 3, 3) lies in the tolerance ``|(x, y)| <= tol_x``, ``|theta| <= tol_theta``:
+    the disk's chord ``|x| <= sqrt(tol_x^2 - y^2)`` averaged over the lateral error ``y``
+    by the 5-node Gauss-Hermite rule (exact for a lateral spread much smaller than the
+    tolerance, the usual case; a few per cent high for an isotropic spread of the
+    tolerance's size), the position and rotation errors taken as independent (their
+    correlation dropped)."""
+    Phi = lambda z: 0.5 * (1.0 + erf(z / math.sqrt(2.0)))  # noqa: E731
+    u = jnp.asarray(u)
+    sx = jnp.sqrt(jnp.maximum(S[..., 0, 0], 1e-30))
+    sy = jnp.sqrt(jnp.maximum(S[..., 1, 1], 0.0))
+    st = jnp.sqrt(jnp.maximum(S[..., 2, 2], 1e-30))
+    y = sy[..., None] * jnp.asarray(_GH5_X, sx.dtype)
+    half = jnp.sqrt(jnp.maximum(tolerance[0] ** 2 - y**2, 0.0))
+    uu, ss = u[..., None], sx[..., None]
+    chord = jnp.where(half > 0, Phi((half - uu) / ss) - Phi((-half - uu) / ss), 0.0)
+    px = chord @ jnp.asarray(_GH5_W, sx.dtype)
+    pt = Phi((tolerance[1] - a) / st) - Phi((-tolerance[1] - a) / st)
+    return jnp.clip(px * pt, 0.0, 1.0)
+
+
+def _value_candidates(cone, n: int, away: bool, D, A):
+    """``(s, t)`` (C,): the candidate taps of the value rule from the state ``(D, A)``:
+    ``n`` lengths (geometric, the shortest tap of every ratio to the longest of any) each
+    way, ``_ROTATIONS`` rotations across what the cone and the speed range allow at that
+    length, the rotation leaving the least to turn, and the direct tap ``(D, A)``."""
+    lo_all, _ = cone.length_bounds()
+    longest, _ = _per_tap(cone)
+    w = jnp.linspace(0.0, 1.0, n)
+    lengths = lo_all * (longest / lo_all) ** w
+    # the largest ratio whose speed range reaches the length: s1(r) <= v_max / sqrt(L)
+    us = jnp.where(cone.usable, cone.unit_speed, jnp.inf)
+    us = jax.lax.cummax(jnp.where(jnp.isfinite(us), us, 1e30)) + 1e-12 * jnp.arange(us.shape[0])
+    r_lim = jnp.minimum(jnp.interp(cone.speed_max / jnp.sqrt(lengths), us, cone.ratios), cone.c)
+    s_all = jnp.concatenate([lengths, -lengths]) if away else lengths
+    r_all = jnp.concatenate([r_lim, r_lim]) if away else r_lim
+    f = jnp.linspace(-1.0, 1.0, _ROTATIONS)
+    T = f[None, :] * (r_all * jnp.abs(s_all))[:, None]
+    S_ = jnp.broadcast_to(s_all[:, None], T.shape)
+    t_best = jnp.clip(A, -r_all * jnp.abs(s_all), r_all * jnp.abs(s_all))
+    return jnp.concatenate([S_.ravel(), s_all, D[None]]), jnp.concatenate([T.ravel(), t_best, A[None]])
+
+
+def _line_covariances(cone, device, parameter_sd, s, t):
+    """``(ok, S)``: the taps ``(s, t)`` lie in the cone and the speed range; the linearised
+    covariance of each landing, line frame (``x`` towards the goal)."""
+    L = jnp.abs(s)
+    r = t / jnp.where(L > 0, L, 1.0)
+    ok = _in_range(cone, L, r) & (jnp.abs(r) <= cone.c * (1.0 + 1e-12))
+    S = jax.vmap(lambda Li, ri: tap_covariance(cone, device, parameter_sd, Li, ri))(L, r)
+    flip = jnp.where(s < 0, -1.0, 1.0)  # a tap away: its frame turned by pi
+    R = jax.vmap(lambda fl: jnp.diag(jnp.stack([fl, fl, jnp.ones_like(fl)])))(flip)
+    return ok, R @ S @ R
+
+
+def _q_values(cone, device, parameter_sd, n, away, V, extent, D, A, tol):
+    """``(Q, s, t, ok, landing)``: the expected taps to go ``Q = 1 + (1 - P_in) E[max(V,
+    1)]`` of each candidate tap from the state ``(D, A)`` (module docstring); ``landing``
+    ``(u, a)`` its mean."""
+    s, t = _value_candidates(cone, n, away, D, A)
+    ok, S = _line_covariances(cone, device, parameter_sd, s, t)
+    u1 = s - D  # along the line, goal at 0
+    a1 = t - A  # the body's rotation relative to the goal's
+    p_in = box_probability(u1, a1, S, tol)
+    Lc = _chol3(S)
+    e = jnp.einsum("cij,kj->cki", Lc, jnp.asarray(_GH_NODES, S.dtype))  # (C, 27, 3)
+    Dn = jnp.sqrt((u1[:, None] + e[..., 0]) ** 2 + e[..., 1] ** 2)
+    An = a1[:, None] + e[..., 2]
+    Vn = jnp.maximum(value_at(V, extent, cone, Dn, An), 1.0)
+    EV = Vn @ jnp.asarray(_GH_WEIGHTS, S.dtype)
+    Q = jnp.where(ok, 1.0 + (1.0 - p_in) * EV, jnp.inf)
+    return Q, s, t, ok, (u1, a1)
+
+
+@functools.partial(jax.jit, static_argnames=("shape", "candidates", "away", "sweeps"))
+def value_table(cone, device, parameter_sd, tolerance, extent, horizon, *, shape, candidates: int, away: bool,
+                sweeps: int = 100, converged: float = 1e-7):
+    """Value iteration of the expected taps to go (module docstring): ``(V, sweeps_made,
+    change)`` -- ``V`` (shape) on :func:`value_grid` nodes of ``extent = (D_max [m], A_max
+    [rad])``, 0 inside ``tolerance``, at most ``horizon``; the last sweep's largest change
+    (below ``converged`` when the iteration converged within ``sweeps``)."""
+    nD, nA = shape
+    Dg = value_grid(nD, extent[0])
+    Ag = value_grid(nA, extent[1])
+    inside = (Dg[:, None] <= tolerance[0]) & (Ag[None, :] <= tolerance[1])
+    horizon = jnp.asarray(horizon, Dg.dtype)
+
+    def sweep(V):
+        def row(D):
+            return jax.vmap(lambda A: jnp.min(_q_values(cone, device, parameter_sd, candidates, away, V, extent, D, A,
+                                                        tolerance)[0]))(Ag)
+        Q = jax.lax.map(row, Dg)
+        return jnp.where(inside, 0.0, jnp.minimum(Q, horizon))
+
+    def cond(c):
+        k, _, change = c
+        return (k < sweeps) & (change > converged)
+
+    def body(c):
+        k, V, _ = c
+        V2 = sweep(V)
+        return k + 1, V2, jnp.max(jnp.abs(V2 - V))
+
+    V0 = jnp.where(inside, 0.0, horizon)
+    k, V, change = jax.lax.while_loop(cond, body, (jnp.asarray(0), V0, jnp.asarray(jnp.inf, Dg.dtype)))
+    return V, k, change
+
+
+def _expected_value(P, D, A, tol):
+    """``(s, t, taps_left, found)`` of the expected-distance planner's value rule; the
+    two-tap rule where ``tol`` is not the tolerance its value table was built for."""
+    Q, s, t, ok, (u1, a1) = _q_values(P.cone, P.device, P.parameter_sd, P.candidates, P.away, P.value,
+                                      P.value_extent, D, A, tol)
+    tie = _TIE * (u1**2 / tol[0] ** 2 + a1**2 / tol[1] ** 2)
+    pick = jnp.argmin(Q + tie)
+    q = Q[pick]
+    left = jnp.where(q < P.horizon, jnp.maximum(jnp.round(q), 1.0), -1.0).astype(jnp.int32)
+    s2, t2, left2, found2 = _expected_two_tap(P, D, A, tol)
+    same = jnp.all(tol == P.value_tolerance)
+    return (jnp.where(same, s[pick], s2), jnp.where(same, t[pick], t2), jnp.where(same, left, left2),
+            jnp.where(same, jnp.any(ok), found2))
+
+
+def _expected(P, D, A, tol):
+    return _expected_value(P, D, A, tol) if P.lookahead == "value" else _expected_two_tap(P, D, A, tol)
+
+
 _RULES = {"conservative-two-tap": _conservative, "multi-tap": _multi, "expected-distance": _expected}
 
 
@@ -416,11 +695,10 @@ def _plan(P, pose, goal, tol):
 
 def make_error_planner(kind, body, surface, device, contact_model, *, tolerance, table, away, cone_margin,
                        candidates, rotation_error=None, levels: int = 12, points: int = 161, parameter_sd=None,
-                       tap_cost=0.01, extent=None):
+                       tap_cost=0.01, extent=None, lookahead="value", value_points=(49, 61), horizon=12,
+                       value_extent=None):
     """An :class:`ErrorPlanner` (called by :func:`tapjax.make_planner`, which documents the
     options; concrete bad options raise ``ValueError`` naming them)."""
-    import numpy as np
-
     if rotation_error is None:
         rotation_error = 0.25 if kind == "conservative-two-tap" else math.radians(0.1) / 1e-3
     e = float(rotation_error)
@@ -441,6 +719,19 @@ def make_error_planner(kind, body, surface, device, contact_model, *, tolerance,
     tc = float(tap_cost)
     if not np.isfinite(tc) or tc < 0:
         raise ValueError(f"tap_cost must be finite and >= 0, got {tap_cost!r}")
+    if lookahead not in ("value", "two-tap"):
+        raise ValueError(f"lookahead must be 'value' or 'two-tap', got {lookahead!r}")
+    vp = np.asarray(value_points)
+    if vp.shape != (2,) or not np.all(np.isfinite(vp)) or np.any(vp != np.round(vp)) or np.any(vp < 5):
+        raise ValueError(f"value_points must be two integers >= 5 (distance and rotation nodes), got {value_points!r}")
+    h = float(horizon)
+    if not np.isfinite(h) or h < 2:
+        raise ValueError(f"horizon must be a number of taps >= 2, got {horizon!r}")
+    if value_extent is not None:
+        vx = np.asarray(value_extent, dtype=float)
+        if vx.shape != (2,) or not np.all(np.isfinite(vx)) or np.any(vx <= 0):
+            raise ValueError(f"value_extent must be (distance [m], rotation [rad]), both finite and > 0, got "
+                             f"{value_extent!r}")
     table = resolve_table(table, body, surface, direct_ok=False,
                           hint=f"the {kind} planner runs on the axisymmetric table (a disk or annulus)")
     cone = _planner_cone(body, surface, device, contact_model, table, kind == "expected-distance")
@@ -453,9 +744,20 @@ def make_error_planner(kind, body, surface, device, contact_model, *, tolerance,
     if extent is None:
         extent = 2.0 * float(cone.length_bounds()[1])
     dtype = jnp.result_type(float)
-    return ErrorPlanner(kind, body, surface, device, contact_model, table, cone, jnp.asarray(tolerance, dtype),
+    tol = jnp.asarray(tolerance, dtype)
+    value = value_ext = value_tol = horizon_ = None
+    if kind == "expected-distance" and lookahead == "value":
+        longest, rot = (float(v) for v in _per_tap(cone))
+        if value_extent is None:
+            value_extent = (2.0 * longest, min(math.pi, 4.0 * rot))
+        value_ext, horizon_, value_tol = jnp.asarray(value_extent, dtype), jnp.asarray(h, dtype), tol
+        value, _, _ = value_table(cone, device, jnp.asarray(psd, dtype), tol, value_ext, horizon_,
+                                  shape=tuple(int(k) for k in vp),
+                                  candidates=candidates, away=bool(away))
+    return ErrorPlanner(kind, body, surface, device, contact_model, table, cone, tol,
                         jnp.asarray(e, dtype), jnp.asarray(psd, dtype), jnp.asarray(tc, dtype),
-                        jnp.asarray(float(extent), dtype), levels, points, candidates, bool(away))
+                        jnp.asarray(float(extent), dtype), value, value_ext, value_tol, horizon_, levels, points,
+                        candidates, bool(away), lookahead if kind == "expected-distance" else "value")
 
 
 @functools.partial(jax.jit, static_argnames="jacobians")
