@@ -235,9 +235,10 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
                      f"{ed['mean']:.2f} / {ed['p90']:.0f} / {ed['worst']}, success {100 * ed['success']:.1f} %; "
                      + "; ".join(f"{k} {v['median']:.0f} / {v['mean']:.2f} / {v['p90']:.0f} / {v['worst']}, "
                                  f"{100 * v['success']:.1f} %" for k, v in thesis_rows.items())
-                     + f" -- fewer taps than every thesis planner that reaches the goal: median "
-                     f"{'yes' if cmp['median'] else 'no'}, p90 {'yes' if cmp['p90'] else 'no'}, mean "
-                     f"{'yes' if cmp['mean'] else 'no'}")
+                     + (f" -- fewer taps than every thesis planner that reaches the goal: median "
+                        f"{'yes' if cmp['median'] else 'no'}, p90 {'yes' if cmp['p90'] else 'no'}, mean "
+                        f"{'yes' if cmp['mean'] else 'no'}" if reached else
+                        " -- no thesis planner reaches the goal (nothing to compare the tap counts with)"))
     if not quick and only is None:
         lines += _square_rows(tj, jax, jnp, out, progress)
     files = [write_csv(out / "summary.csv", ["config", "planner", "runs", "success", "success_within_10", "median_taps",
@@ -284,6 +285,7 @@ def _floor_lines(cone):
         return float(np.max(np.where(ok, r12 + np.interp(np.abs(s3), L, rot), -np.inf)))
 
     lines = []
+    best_one = float(np.max(rot))  # the largest rotation of one tap: k taps in any directions turn <= k times it
     for name, (D, A) in (("thesis task", TASK), ("harder task", (TASK[0], HARD_ROTATION))):
         m = [best(k, D) for k in (1, 2, 3)]
         k_min = next((k for k, v in zip((1, 2, 3), m) if v >= A), None)
@@ -291,7 +293,10 @@ def _floor_lines(cone):
         lines.append(f"floor, {name} ({D * 1e3:.0f} mm with {math.degrees(A):.0f} deg; cone "
                      f"{math.degrees(float(cone.c)) / 1e3:.2f} deg/mm): the most rotation of 1 / 2 / 3 exact taps with "
                      f"net {D * 1e3:.0f} mm is " + " / ".join(f"{math.degrees(v):.1f}" for v in m)
-                     + f" deg, so no planner can make it in fewer than {k_min if k_min else '> 3'} taps{spare}")
+                     + f" deg, so no planner tapping along the start-goal line can make it in fewer than "
+                     f"{k_min if k_min else '> 3'} taps{spare}; off the line, k taps turn at most "
+                     + " / ".join(f"{k * math.degrees(best_one):.1f}" for k in (1, 2, 3))
+                     + " deg (k times the largest rotation of one tap)")
     return lines
 
 

@@ -138,7 +138,7 @@ def test_value_table_solves_its_bellman_equation():
     """The expected-distance value table (synthetic cone, speed and parameter errors): 0
     exactly inside the tolerance, at least 1 outside, at most the horizon; the iteration
     converged, and the table is the fixed point of the Bellman update V = min(horizon, min
-    Q) at every node outside the tolerance (Q = 1 + (1 - P_in) E[max(V, 1)])."""
+    Q) at every node outside the tolerance (Q = 1 + (1 - P_in) E[max(V, 1) | miss])."""
     dev = DEV.replace(speed_sd=0.025)
     psd = (1.0, 0.3, 0.0)
     cone, V, k, change = _value(dev, psd)
@@ -149,6 +149,41 @@ def test_value_table_solves_its_bellman_equation():
     np.testing.assert_allclose(V[~inside], np.minimum(Q[~inside], 12.0), atol=1e-6)
     # more rotation to make never needs fewer taps (far from the grid's edge)
     assert np.all(np.diff(V[3:, :-3], axis=1) >= -0.05)
+
+
+def test_expected_taps_of_a_tap_against_sampled_landings():
+    """Q of a candidate tap against an independent Monte Carlo of its landing: 1 tap, plus
+    the (filled) table's value, at least 1, where a sampled landing misses the tolerance
+    (the exact disk-and-window indicator, no Gauss-Hermite), for taps that hit about half
+    the time -- where counting the hit twice would be off by about P (1 - P) (V - 1),
+    about 0.5 tap here."""
+    dev = DEV.replace(speed_sd=0.025)
+    psd = jnp.asarray((1.0, 0.3, 0.0))
+    cone = _noisy_grid()
+    Dg, Ag = ep.value_grid(_VSHAPE[0], _VEXT[0]), ep.value_grid(_VSHAPE[1], _VEXT[1])
+    inside = (Dg[:, None] <= _VTOL[0]) & (Ag[None, :] <= _VTOL[1])
+    V = jnp.where(inside, 0.0, 3.0 + 40.0 * Dg[:, None])  # a synthetic table: 0 inside, >= 3 outside
+    rng = np.random.default_rng(7)
+    checked = 0
+    for D, A in [(6e-3, 2 * DEG), (12e-3, 5 * DEG), (20e-3, 0.0)]:
+        Q, s, t, ok, (u1, a1) = ep._q_values(cone, dev, psd, 8, True, V, _VEXT, jnp.asarray(D), jnp.asarray(A), _VTOL)
+        _, S = ep._line_covariances(cone, dev, psd, s, t)
+        p_in = np.asarray(ep.box_probability(u1, a1, S, _VTOL))
+        for i in np.flatnonzero(np.asarray(ok) & (p_in > 0.25) & (p_in < 0.75))[:4]:
+            z = rng.multivariate_normal(np.zeros(3), np.asarray(S[i]), 40_000)
+            x, y, th = float(u1[i]) + z[:, 0], z[:, 1], float(a1[i]) + z[:, 2]
+            hit = (np.hypot(x, y) <= float(_VTOL[0])) & (np.abs(th) <= float(_VTOL[1]))
+            # a miss's value: the table filled inside the tolerance by its values just outside
+            v = np.maximum(np.asarray(ep.value_at(ep._filled(V, _VEXT, _VTOL), _VEXT, cone, jnp.hypot(x, y), th)),
+                           1.0)
+            mc = 1.0 + np.mean(np.where(hit, 0.0, v))
+            # the hit counted once: Q = 1 + (1 - P_in) E[V | miss] (P_in's own accuracy, which
+            # ignores the position-rotation correlation, is tested against sampling above)
+            assert float(Q[i]) == pytest.approx(1.0 + (1.0 - p_in[i]) * v[~hit].mean(), abs=0.06)
+            # and against the sampled hits, within what that approximation allows
+            assert float(Q[i]) == pytest.approx(mc, abs=0.06 + abs(p_in[i] - hit.mean()) * v[~hit].mean())
+            checked += 1
+    assert checked >= 4
 
 
 def test_noise_free_value_is_one_exactly_on_the_one_tap_set():

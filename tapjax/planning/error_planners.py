@@ -83,14 +83,21 @@ is constant for a given translation whatever the rotation.  The ellipse is the s
     more than 1e-7, at most 100 sweeps; 9 to 10 for the thesis set-up):
 
     ``V = 0`` inside the tolerance; elsewhere ``V = min(horizon, min_taps Q)``, ``Q = 1 +
-    (1 - P_in) E[max(V(D', A'), 1)]``,
+    (1 - P_in) E[max(V(D', A'), 1) | miss]``,
 
     ``P_in`` the Gaussian probability of landing inside the tolerance
     (:func:`box_probability`: the disk's chord averaged over the lateral error, position
     and rotation taken as independent) and the expectation over the Gaussian landing by the
     27-node Gauss-Hermite rule (3 per dimension, nodes ``mean + chol(Sigma) z``) of the
-    bilinearly interpolated table (``max(V, 1)``: a landing outside the tolerance needs
-    at least one more tap; the hit itself is ``P_in``).  Beyond the grid the value is
+    bilinearly interpolated table with its nodes inside the tolerance *filled* by the
+    values just outside it (the mean of the first nodes beyond the tolerance in distance
+    and in rotation: what a landing that misses near there needs), so that the miss's
+    expected value is the plain expectation of a table continuous across the tolerance's
+    edge (``max(V, 1)``: a landing outside the tolerance needs at least one more tap).
+    The hit is counted once, by ``P_in``; 27 nodes could not resolve the jump of ``V`` at
+    the edge, so neither an expectation over all nodes with the hits at 1 (which counts
+    the hit twice) nor one over the nodes that miss (which jumps as nodes cross the edge)
+    is used -- checked against sampled landings in the tests.  Beyond the grid the value is
     that at its edge plus the taps the excess needs at least (excess distance over the
     longest tap, excess rotation over the largest rotation of one tap): far states still
     approach.  The candidate taps: ``candidates`` lengths (geometric, from the shortest
@@ -141,6 +148,7 @@ from jax.scipy.special import erf
 
 from .._core.pytree import pytree_dataclass
 from .._core.status import RESULTS
+from .._core.validation import concrete
 from ._tap_plan import THESIS_PARAMETER_SD, goal_offset, masked_tap, plan_arguments, resolve_table
 from .backprojection import ReachableCone, reachable_cone
 from .reachability import scale_unit_tap, wrap_angle
@@ -284,12 +292,13 @@ class ErrorPlanner:
         cone and its Jacobians are kept; the closed loop compiled for this planner runs it
         without recompiling).  Other kinds: only the tolerance replaced."""
         tol = jnp.asarray(tolerance, self.tolerance.dtype)
-        if tol.shape != (2,):
-            raise ValueError(f"tolerance must be (position [m], angle [rad]), got {tolerance!r}")
+        c = concrete(tol)
+        if tol.shape != (2,) or (c is not None and not (np.all(np.isfinite(c)) and np.all(c > 0))):
+            raise ValueError(f"tolerance must be (position [m], angle [rad]), both finite and > 0, got {tolerance!r}")
         if self.value is None:
             return self.replace(tolerance=tol)
-        V, _, _ = value_table(self.cone, self.device, self.parameter_sd, tol, self.value_extent, self.horizon,
-                              shape=self.value.shape, candidates=self.candidates, away=self.away)
+        V = _converged_value_table(self.cone, self.device, self.parameter_sd, tol, self.value_extent, self.horizon,
+                                   shape=self.value.shape, candidates=self.candidates, away=self.away)
         return self.replace(tolerance=tol, value_tolerance=tol, value=V)
 
     def value_of(self, pose, goal):
@@ -605,9 +614,23 @@ def _line_covariances(cone, device, parameter_sd, s, t):
     return ok, R @ S @ R
 
 
+def _filled(V, extent, tol):
+    """The value table with its nodes inside the tolerance replaced by the mean of the
+    values at the first nodes beyond it in distance and in rotation (same row / column):
+    the table a miss near the tolerance sees, continuous across its edge."""
+    nD, nA = V.shape
+    Dg, Ag = value_grid(nD, extent[0]), value_grid(nA, extent[1])
+    iD = jnp.minimum(jnp.sum(Dg <= tol[0]), nD - 1)  # the first distance node beyond the tolerance
+    jA = jnp.minimum(jnp.sum(Ag <= tol[1]), nA - 1)
+    inside = (Dg[:, None] <= tol[0]) & (Ag[None, :] <= tol[1])
+    near = 0.5 * (V[iD, :][None, :] + V[:, jA][:, None])
+    return jnp.where(inside, near, V)
+
+
 def _q_values(cone, device, parameter_sd, n, away, V, extent, D, A, tol):
-    """``(Q, s, t, ok, landing)``: the expected taps to go ``Q = 1 + (1 - P_in) E[max(V,
-    1)]`` of each candidate tap from the state ``(D, A)`` (module docstring); ``landing``
+    """``(Q, s, t, ok, landing)``: the expected taps to go ``Q = 1 + (1 - P_in) E[max(V, 1)
+    | miss]`` of each candidate tap (the miss's expectation on the filled table,
+    :func:`_filled`) from the state ``(D, A)`` (module docstring); ``landing``
     ``(u, a)`` its mean."""
     s, t = _value_candidates(cone, n, away, D, A)
     ok, S = _line_covariances(cone, device, parameter_sd, s, t)
@@ -618,7 +641,7 @@ def _q_values(cone, device, parameter_sd, n, away, V, extent, D, A, tol):
     e = jnp.einsum("cij,kj->cki", Lc, jnp.asarray(_GH_NODES, S.dtype))  # (C, 27, 3)
     Dn = jnp.sqrt((u1[:, None] + e[..., 0]) ** 2 + e[..., 1] ** 2)
     An = a1[:, None] + e[..., 2]
-    Vn = jnp.maximum(value_at(V, extent, cone, Dn, An), 1.0)
+    Vn = jnp.maximum(value_at(_filled(V, extent, tol), extent, cone, Dn, An), 1.0)
     EV = Vn @ jnp.asarray(_GH_WEIGHTS, S.dtype)
     Q = jnp.where(ok, 1.0 + (1.0 - p_in) * EV, jnp.inf)
     return Q, s, t, ok, (u1, a1)
@@ -626,14 +649,17 @@ def _q_values(cone, device, parameter_sd, n, away, V, extent, D, A, tol):
 
 @functools.partial(jax.jit, static_argnames=("shape", "candidates", "away", "sweeps"))
 def value_table(cone, device, parameter_sd, tolerance, extent, horizon, *, shape, candidates: int, away: bool,
-                sweeps: int = 100, converged: float = 1e-7):
+                sweeps: int = 100, converged=None):
     """Value iteration of the expected taps to go (module docstring): ``(V, sweeps_made,
     change)`` -- ``V`` (shape) on :func:`value_grid` nodes of ``extent = (D_max [m], A_max
     [rad])``, 0 inside ``tolerance``, at most ``horizon``; the last sweep's largest change
-    (below ``converged`` when the iteration converged within ``sweeps``)."""
+    (below ``converged`` -- default ``max(1e-7, 100 eps horizon)`` -- when the iteration
+    converged within ``sweeps``; NaN ends it too, and is reported as such)."""
     nD, nA = shape
     Dg = value_grid(nD, extent[0])
     Ag = value_grid(nA, extent[1])
+    if converged is None:
+        converged = jnp.maximum(1e-7, 100.0 * jnp.finfo(Dg.dtype).eps * horizon)
     inside = (Dg[:, None] <= tolerance[0]) & (Ag[None, :] <= tolerance[1])
     horizon = jnp.asarray(horizon, Dg.dtype)
 
@@ -646,7 +672,7 @@ def value_table(cone, device, parameter_sd, tolerance, extent, horizon, *, shape
 
     def cond(c):
         k, _, change = c
-        return (k < sweeps) & (change > converged)
+        return (k < sweeps) & ~(change <= converged)  # (NaN stops the loop: reported by the caller)
 
     def body(c):
         k, V, _ = c
@@ -656,6 +682,18 @@ def value_table(cone, device, parameter_sd, tolerance, extent, horizon, *, shape
     V0 = jnp.where(inside, 0.0, horizon)
     k, V, change = jax.lax.while_loop(cond, body, (jnp.asarray(0), V0, jnp.asarray(jnp.inf, Dg.dtype)))
     return V, k, change
+
+
+def _converged_value_table(*args, **kw):
+    """:func:`value_table`, raising ``RuntimeError`` when its iteration did not converge
+    (concrete values; under a trace the table is returned unchecked)."""
+    V, k, change = value_table(*args, **kw)
+    c, h = concrete(change), concrete(args[5])
+    if c is not None and h is not None and not float(c) <= max(1e-7, 100.0 * float(jnp.finfo(V.dtype).eps) * float(h)):
+        raise RuntimeError(f"the expected-distance value iteration did not converge: last change {float(c):.3g} "
+                           f"after {int(k)} sweeps (NaN: a non-finite covariance or cone); try another "
+                           f"value_extent or value_points, or lookahead='two-tap'")
+    return V
 
 
 def _expected_value(P, D, A, tol):
@@ -751,9 +789,8 @@ def make_error_planner(kind, body, surface, device, contact_model, *, tolerance,
         if value_extent is None:
             value_extent = (2.0 * longest, min(math.pi, 4.0 * rot))
         value_ext, horizon_, value_tol = jnp.asarray(value_extent, dtype), jnp.asarray(h, dtype), tol
-        value, _, _ = value_table(cone, device, jnp.asarray(psd, dtype), tol, value_ext, horizon_,
-                                  shape=tuple(int(k) for k in vp),
-                                  candidates=candidates, away=bool(away))
+        value = _converged_value_table(cone, device, jnp.asarray(psd, dtype), tol, value_ext, horizon_,
+                                       shape=tuple(int(k) for k in vp), candidates=candidates, away=bool(away))
     return ErrorPlanner(kind, body, surface, device, contact_model, table, cone, tol,
                         jnp.asarray(e, dtype), jnp.asarray(psd, dtype), jnp.asarray(tc, dtype),
                         jnp.asarray(float(extent), dtype), value, value_ext, value_tol, horizon_, levels, points,

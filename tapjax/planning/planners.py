@@ -45,12 +45,18 @@ rotation [rad])`` range, default twice the longest tap and four times the larges
 rotation of one tap), ``horizon`` (the value's cap [taps], default 12), ``tap_cost``
 (``lookahead="two-tap"``: the miss probability one extra tap is worth, default 0.01).  They are pytrees
 (:class:`~tapjax.planning.error_planners.ErrorPlanner`) called as ``plan(pose, goal,
-tolerance=None)``: a new tolerance is traced (no recompilation).
+tolerance=None)``: a new tolerance is traced (no recompilation).  The expected-distance
+value table is built for the planner's tolerance and its cone, device and
+``parameter_sd``: called with another tolerance it plans that call by the two-tap rule
+(``lookahead="two-tap"``) in the same compiled program, and ``plan.with_tolerance(tol)``
+rebuilds the table for a new tolerance; a planner whose device, cone or parameter spread
+is replaced (``plan.replace(...)``) keeps its old table -- make a new planner instead.
 
 Every ``Tap`` carries ``taps_left``: the taps the plan expects to need from this pose
 (0 done, 1 the goal directly, 2 a two-tap plan, ``k`` the multi-tap cone, the rounded
-expected taps to go of the expected-distance value rule, ``-1`` unknown or failed); :func:`tapjax.simulate_positioning` counts a *replan* where it does not fall
-by one per tap.
+expected taps to go of the expected-distance value rule, ``-1`` unknown or failed);
+:func:`tapjax.simulate_positioning` counts a *replan* where it does not fall by one per
+tap.
 """
 
 from __future__ import annotations
