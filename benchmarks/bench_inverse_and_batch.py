@@ -204,7 +204,7 @@ def p3(quick, base=None):
         old = QuadraturePolygon(body.vertices, body.mass)
         vo = jax.jit(jax.vmap(lambda a, b: tj.slide(old, SURF, a, b, rtol=P3_RTOL).displacement))
         to = best_time(vo, tw[:nb], th[:nb], repeat=1)
-        out[name] = rates["final-pose"]
+        out[name + " final-pose"] = rates["final-pose"]
         out[name + " with durations"] = rates["with durations"]
         print(f"P3 {name} baselines, same run: jit(vmap(slide)) {n / tv:,.0f}/s -> lane refilling (with durations) "
               f"{rates['with durations'] * tv / n:.2f}x; previous loads (256-point far-field rule) under jit(vmap) "

@@ -27,21 +27,29 @@ integrator runs from ``u = 1`` towards ``u = exp(-s_max)`` (its step proposals s
 behaviour whose error depends on ``h/u``; proposing absolute steps there rejected every
 other step) and what is left is
 closed along the settled direction (the exact motion once the direction has converged:
-constant deceleration).  It stops earlier, in the tail (``u^2 <= sqrt(rtol)``), at the
-first accepted step where the closure's errors are below their tolerances, and the slow
-last approach of the direction to its limit is not integrated.  The bounds: with
-``s = -log u`` and ``q = n/p``, closing at ``s`` errs in the displacement by
-``r0^2 int_s^inf e^{-2s'} (q(s') - q(s)) ds'`` and in the duration by ``r0 int_s^inf
-e^{-s'} (1/p(s') - 1/p(s)) ds'``; for an approach ``q(s') = q* + g e^{-lambda (s' -
-s)}`` (``Re lambda >= 0``) these are ``r0^2 u^2 q'(s) / (2 + lambda)`` and ``r0 u
-(1/p)'(s) / (1 + lambda)`` -- at most ``u^2 |q'|/2`` and ``u |(1/p)'|`` of the
-displacement and time scales however slow the approach.  Both derivatives are of the
-order of ``|dn/ds|`` (taken as the largest over the step's stages), so the slide stops
-once ``u^2 |dn/ds| <= rtol`` (the displacement) and ``u |dn/ds| <= duration_rtol`` (the
-duration; by default ``rtol``).  A loose ``duration_rtol`` (e.g. ``inf``) ends the slide
-as soon as its *displacement* is settled: about a quarter fewer steps, for users who
-need the final pose only; the duration is then good to about ``rtol / u`` at the stop
-(``1e-5`` relative at ``rtol = 1e-8``).  Pure translation and pure spin keep
+constant deceleration).  It stops earlier, at the first accepted step where the
+closure's errors are below their tolerances, and the slow last approach of the direction
+to its limit is not integrated.  The bounds: with ``s = -log u`` and ``q = n/p``, closing
+at ``s`` errs in the displacement by ``r0^2 int_s^inf e^{-2s'} (q(s') - q(s)) ds'`` and
+in the duration by ``r0 int_s^inf e^{-s'} (1/p(s') - 1/p(s)) ds'``; for an approach
+``q(s') = q* + g e^{-lambda (s' - s)}`` (``lambda >= 0``) these are ``r0^2 u^2 q'(s) /
+(2 (2 + lambda))`` and ``r0 u (1/p)'(s) / (1 + lambda)`` -- at most ``u^2 |q'| / 4`` and
+``u |(1/p)'|``, however slow the approach.  Relative to the displacement and time scales
+``r0^2 / p0`` and ``r0 / p0`` both derivatives are of the order of ``|dn/ds| p0 / p``
+(``|dn/ds|`` taken as the largest over the step's stages, at its start ``u``), so the
+slide stops once ``u^2 |dn/ds| p0/p <= rtol`` (the displacement) and ``u |dn/ds| p0/p <=
+duration_rtol`` (the duration; by default ``rtol``).  (For ``torque_scale = 1`` the loads
+are the gradient of a convex power, so the linearised direction dynamics has real
+eigenvalues ``<= 1``: a direction passing near an unstable limit, such as a nearly pure
+translation, departs at most like ``e^s`` and the weight ``e^{-2s}`` still wins.)  The
+slide also runs until the energy left ``u^2`` is below ``duration_rtol`` clipped to
+``[rtol, sqrt(rtol)]``: the tail the *tangents* of a nearly settled direction need (they
+are not error-controlled; limitation: ``jacfwd`` of a slide started exactly on its
+limiting direction errs by about 1e-6 relative at the default rtol).  A loose
+``duration_rtol`` (e.g. ``inf``: final-pose mode) ends the slide as soon as its
+displacement is settled: about a quarter fewer steps, for users who need the final pose
+only; the duration is then good to about ``rtol / u`` at the stop (measured up to
+``1e-5`` relative at ``rtol = 1e-8``, an estimate, not a bound).  Pure translation and pure spin keep
 ``n`` constant, the right-hand sides are then polynomials in ``u``, and the closed forms
 (``x_f = v0^2/(2 mu g)``, ``t_f = v0/(mu g)``, Eqs. 2.26-2.27) come out to rounding.
 
@@ -71,7 +79,7 @@ that in closed form.  The orientation is carried relative to the start
 (``y[5] = theta - theta0``), so a small rotation keeps its relative digits at any
 ``theta0``.  The adaptive loop is a ``lax.while_loop`` (forward-mode
 differentiable); :mod:`.derivatives` adds reverse mode.  The options (tolerance, step
-bound, ``s_max``) are traced values: changing them does not recompile.
+bound, ``s_max``, ``duration_rtol``) are traced values: changing them does not recompile.
 """
 
 from __future__ import annotations
@@ -113,9 +121,11 @@ class SlideOptions:
     s_max : the integration stops at the latest when the kinetic energy has fallen by
         ``exp(-2 s_max)`` (earlier once the direction has settled to ``rtol``, see the
         module docstring); the remainder is closed along the settled direction.
-    duration_rtol : tolerance of the duration's tail closure (``None``: ``rtol``; ``inf``:
-        stop as soon as the displacement is settled, the duration then good to about
-        ``rtol / u`` at the stop -- see the module docstring).  Positive.
+    duration_rtol : tolerance of the duration's tail closure (``None``: ``rtol``, resolved
+        at construction -- ``replace(rtol=...)`` keeps it; ``inf``: final-pose mode, stop
+        as soon as the displacement is settled, the duration then good to about ``rtol /
+        u`` at the stop -- see the module docstring).  Positive; a traced NaN or
+        non-positive value only keeps the slide from stopping early.
     """
 
     rtol: jax.Array = DEFAULT_RTOL
@@ -320,8 +330,10 @@ class Stepper:
         # docstring): in the tail, u^2 |dn/ds| (displacement) and u |dn/ds| (duration),
         # |dn/ds| = u |dn/du| bounded over the step's stages by its start u
         u2 = u_new * u_new
-        dn_ds = u * jnp.max(jnp.abs(ks[:, :3]))
-        settled = jax.lax.stop_gradient(accept & (u2 * u2 <= rtol) & (u2 * dn_ds <= rtol)
+        p0 = prob.r0 * prob.r0 / scale[3]  # (|p| at the start: the length scale is r0^2 / |p0|)
+        dn_ds = u * jnp.max(jnp.abs(ks[:, :3])) * jnp.where(prob.moving, p0 / jnp.abs(ps[6]), 1.0)
+        guard = jnp.clip(self.opts.duration_rtol, rtol, jnp.sqrt(rtol))  # the energy left (module docstring)
+        settled = jax.lax.stop_gradient(accept & (u2 <= guard) & (u2 * dn_ds <= rtol)
                                         & (u_new * dn_ds <= self.opts.duration_rtol))
         out = (u_new, y_new, h_new, pmin, piv_new, j_new, n_acc + accept, n_tot + 1, scale, p_last, k0, settled,
                fresh)

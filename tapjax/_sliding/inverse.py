@@ -82,7 +82,9 @@ class SolveResult:
         last evaluation at ``twist0`` (the same integration): Newton's last point, or for
         disks, rings and annuli the last unit slide of the ratio method scaled to
         ``twist0`` by the exact symmetries (trajectory scaling, rotation, mirror).
-    residual : ``slide(twist0).displacement - target`` [m, m, rad] of that final slide.
+    residual : ``slide(twist0).displacement - target`` [m, m, rad] of that final slide
+        (integrated in final-pose mode, ``duration_rtol=inf``: the solver needs
+        displacements only; it agrees with the default ``slide`` to ``rtol``).
     iterations : iterations of the solver (outer iterations for the practical method).
     evaluations : forward integrations spent (a Jacobian evaluation counts as one).
     theta0 : the initial orientation the twist is for [rad].
@@ -229,7 +231,7 @@ def _disk_guess(body, surface, target, opts):
     """Ratio-method solution of the equivalent disk (loose integration)."""
     dk, ds = equivalent_disk(body, surface)
     k = dk.radius_of_gyration.astype(target.dtype)
-    loose = SlideOptions(GUESS_RTOL, opts.max_steps, opts.s_max, opts.duration_rtol)
+    loose = SlideOptions(GUESS_RTOL, opts.max_steps, opts.s_max, FINAL_POSE)
     return _ratio_solve(_direct_unit(dk, ds, k, loose), k, target, 40, rough=True)[0]
 
 
@@ -346,7 +348,11 @@ def _finish(body, surface, target, theta0, twist, it, ev, sopts, opts, final=Non
     the slide from the returned twist (``final`` when the solver already evaluated it
     there -- the same integration, so the same numbers -- else integrated here)."""
     sg = jax.lax.stop_gradient
-    twist = implicit_root(_slide_residual, twist, (body, surface, theta0, target, opts))
+    # the derivatives from slides that run until the energy left is below rtol: a
+    # final-pose slide may stop before the tangents of a nearly settled direction have
+    # (their values are exact to rtol either way; see tapjax._sliding.integrator)
+    exact = opts.replace(duration_rtol=opts.rtol)
+    twist = implicit_root(_slide_residual, twist, (body, surface, theta0, target, exact))
     if final is None:
         d, _, st, _ = slide_raw(sg(body), sg(surface), sg(twist), sg(theta0), opts)
         resid, ev = sg(d - target), ev + 1
@@ -431,7 +437,9 @@ def solve_slide(body, surface, displacement, theta0=0.0, *, method: str = "auto"
         returned twist (on the table for the table method, whose accuracy against direct
         integration is about 1e-8 relative).
     max_iter : iteration bound of the solver.
-    rtol, max_steps, s_max : integration settings of every slide (:func:`tapjax.slide`).
+    rtol, max_steps, s_max : integration settings of every slide (:func:`tapjax.slide`);
+        the solver's slides run in final-pose mode (``duration_rtol=inf``: they stop once
+        the displacement has settled), its implicit derivatives on default-mode slides.
         ``tol``, ``max_iter`` and these are traced: new values do not recompile.
     throw : raise ``RuntimeError`` (saying what failed) instead of returning a result
         whose ``status`` is not ``converged``; under ``jit``/``vmap`` the compiled
