@@ -47,7 +47,9 @@ def test_matches_per_target_newton_for_any_lanes_and_order():
     assert bool(np.all(np.asarray(res.converged)))
     # independent check: tight slides of the returned twists reach the targets
     d = _direct(SQUARE, res.twist0, th[order])
-    assert np.max(np.abs(d - np.asarray(targets[order]))) <= 1e-8
+    # (to the accuracy of the solver's rtol 1e-10 slides: up to about 1.5e-8 of 1 + |x| on
+    # random square slides turning several radians, measured against rtol 1e-13)
+    assert np.all(np.abs(d - np.asarray(targets[order])) <= 2e-8 * (1.0 + np.abs(np.asarray(targets[order]))))
 
 
 def test_work_bound_and_unreached_targets_are_flagged():
