@@ -27,7 +27,8 @@ integrator runs from ``u = 1`` towards ``u = exp(-s_max)`` (its step proposals s
 behaviour whose error depends on ``h/u``; proposing absolute steps there rejected every
 other step; the direction's local error is weighted by ``u``, since an error ``dn`` at
 ``u`` changes what is left of the duration by about ``u dn`` and of the displacement by
-about ``u^2 dn`` of their scales: a quarter fewer steps at the same accuracy) and what is
+about ``u^2 dn`` of their scales: about half the steps at the same accuracy; not for
+discrete supports, whose pivot detection needs the direction resolved) and what is
 left is
 closed along the settled direction (the exact motion once the direction has converged:
 constant deceleration).  It stops earlier, at the first accepted step where the
@@ -306,8 +307,10 @@ class Stepper:
         y1, err, ps, ks = rk_step(prob.rhs, u, y, -h, (k0, p_last))
         scale = jnp.where(prime, prob.error_scale(ps[6]), scale)
         # the direction's error weighted by u: an error dn at u changes what is left of the
-        # duration by about u dn and of the displacement by about u^2 dn (of their scales)
-        en = jnp.max(jnp.abs(err) / scale * jnp.concatenate([jnp.broadcast_to(u, (3,)), jnp.ones(4, u.dtype)])) / rtol
+        # duration by about u dn and of the displacement by about u^2 dn (of their scales);
+        # not for discrete supports, whose pivot detection needs the direction resolved
+        w = u if prob.support is None else jnp.ones_like(u)
+        en = jnp.max(jnp.abs(err) / scale * jnp.concatenate([jnp.broadcast_to(w, (3,)), jnp.ones(4, u.dtype)])) / rtol
         en = jax.lax.stop_gradient(jnp.where(jnp.isfinite(en), en, jnp.inf))
         accept = (en <= 1.0) & ~prime
         fac = jnp.clip(0.9 * jnp.where(en > 0, en, 1e-10) ** -0.2, 0.2, 5.0)
