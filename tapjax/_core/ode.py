@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["rk_step"]
+__all__ = ["rk_step", "rk_step_fsal"]
 
 # Dormand & Prince (1980) 5(4) tableau.
 _A = np.zeros((7, 7))
@@ -27,6 +27,9 @@ _A[6, :6] = [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
 _B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
 _B_ERR = _B - np.array([5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40])
+# the stage inputs' weights by column (the stage they weigh): rows 0-6 the stages (row 6,
+# the FSAL stage, is the fifth-order solution), row 7 the embedded error
+_WEIGHTS = np.concatenate([_A, _B_ERR[None, :]])
 
 
 def rk_step(f, x, y, h, first=None):
@@ -66,3 +69,50 @@ def rk_step(f, x, y, h, first=None):
     if first is None:
         return y1, err, auxs
     return y1, err, auxs, ks
+
+
+def rk_step_fsal(f, x, y, h, k0, aux0, pre=None):
+    """The Dormand-Prince 5(4) step of :func:`rk_step` with its first stage ``(k0,
+    aux0)`` given (FSAL), in accumulated form: what a loop over steps needs, without
+    the stage derivatives.
+
+    Each stage adds its derivative, with its column of the tableau, to the inputs of
+    every later stage and to the error (an ``(8,) + y.shape`` accumulator updated
+    elementwise), so no stage array is written at a dynamic index: under ``vmap`` in a
+    loop, the stage array's dynamic updates and copies cost about a quarter of a
+    polygon slide's step.
+
+    ``pre(x, y)`` (optional): a part of the right-hand side computed at the stage
+    boundary -- at the end of the previous stage, carried into the next -- and passed
+    as ``f(x, y, pre(x, y))``.  What it returns is computed once per stage: XLA's CPU
+    fusion otherwise recomputes a shared elementwise value, transcendental or not, in
+    each fused consumer (optimization barriers do not survive to fusion there).
+
+    Returns ``(y1, err, aux_last, aux_min, k_last, k_absmax)``: the fifth-order state,
+    the embedded error estimate, the ``aux`` of the last stage (at ``(x + h, y1)``) and
+    the smallest over the seven stages, the last stage's derivative (the next step's
+    first) and the elementwise largest ``|k|`` over the stages.  ``h = 0`` evaluates
+    every stage at ``(x, y)``, as :func:`rk_step` does.
+    """
+    dtype = y.dtype
+    wts, c = jnp.asarray(_WEIGHTS, dtype), jnp.asarray(_C, dtype)
+    if pre is None:
+        pre, f0 = (lambda xx, yy: ()), f
+        f = lambda xx, yy, _: f0(xx, yy)  # noqa: E731
+    acc = wts[:, 0, None] * k0[None, :]
+
+    def boundary(j, acc):
+        xj, yj = x + c[j] * h, y + h * acc[j]
+        return xj, yj, pre(xj, yj)
+
+    def stage(j, carry):
+        acc, amin, kmax, _, _, (xj, yj, pj) = carry
+        kj, aj = f(xj, yj, pj)
+        acc = acc + wts[:, j, None] * kj[None, :]
+        # the next stage's input (after the last stage: the last stage's again, unused)
+        nxt = boundary(jnp.minimum(j + 1, 6), acc)
+        return acc, jnp.minimum(amin, aj), jnp.maximum(kmax, jnp.abs(kj)), kj, aj, nxt
+
+    carry = (acc, aux0, jnp.abs(k0), k0, aux0, boundary(1, acc))
+    acc, amin, kmax, k_last, aux_last, _ = jax.lax.fori_loop(1, 7, stage, carry)
+    return y + h * acc[6], h * acc[7], aux_last, amin, k_last, kmax

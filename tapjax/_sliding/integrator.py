@@ -91,7 +91,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from .._core.ode import rk_step
+from .._core.ode import rk_step_fsal
 from .._core.roots import crossing_step
 from .._core.pytree import pytree_dataclass, set_fields
 from .._core.safe_math import safe_hypot, safe_norm
@@ -158,13 +158,13 @@ class SlideOptions:
         set_fields(self, rtol=rtol, max_steps=max_steps, s_max=s_max, duration_rtol=duration_rtol)
 
 
-def _accel(body, surface, k, n, theta):
-    """``(n_hat, A, p)`` for the energy direction ``n`` (normalised here) at orientation
-    ``theta``, as 3-tuples of scalars (per-element arithmetic: the form XLA fuses best
-    inside the vmapped loop)."""
+def _accel(body, surface, k, n, cos_t, sin_t):
+    """``(n_hat, A, p)`` for the energy direction ``n`` (normalised here) at the
+    orientation with ``cos_t``/``sin_t``, as 3-tuples of scalars (per-element arithmetic:
+    the form XLA fuses best inside the vmapped loop)."""
     r = safe_hypot(n[0], n[1], n[2])
     n0, n1, n2 = n[0] / r, n[1] / r, n[2] / r
-    fx, fy, tau = world_wrench(body, surface, n0, n1, n2 / k, jnp.cos(theta), jnp.sin(theta))
+    fx, fy, tau = world_wrench(body, surface, n0, n1, n2 / k, cos_t, sin_t)
     a0, a1, a2 = fx / body.mass, fy / body.mass, k * tau / body.inertia
     p = -(n0 * a0 + n1 * a1 + n2 * a2)
     return (n0, n1, n2), (a0, a1, a2), p
@@ -219,9 +219,19 @@ class Problem:
     def on_rim(self, y):
         return jnp.any(jnp.abs(self.rim_levels(y)) <= RIM_LANDING)
 
-    def rhs(self, u, y):
-        """``dy/du`` and the dissipation rate ``p``."""
-        nn, a, p = jax.lax.optimization_barrier(_accel(self.body, self.surface, self.k, y[:3], self.theta0 + y[5]))
+    def orientation(self, u, y):
+        """``(cos, sin)`` of the orientation at ``y``: the right-hand side's part that
+        the Runge-Kutta stage loop computes at its stage boundaries (computed once per
+        stage: fused into the loads' consumers they were computed five times, a quarter
+        of a polygon slide's step)."""
+        theta = self.theta0 + y[5]
+        return jnp.cos(theta), jnp.sin(theta)
+
+    def rhs(self, u, y, orientation=None):
+        """``dy/du`` and the dissipation rate ``p`` (``orientation``: :meth:`orientation`
+        at ``(u, y)``, computed here if not given)."""
+        cos_t, sin_t = self.orientation(u, y) if orientation is None else orientation
+        nn, a, p = jax.lax.optimization_barrier(_accel(self.body, self.surface, self.k, y[:3], cos_t, sin_t))
         r0, k = self.r0, self.k
         scale = r0 * r0 * u / p
         return jax.lax.optimization_barrier(
@@ -304,8 +314,8 @@ class Stepper:
         if rims:  # the first step away from a rim starts small (a log-singular start)
             h = jnp.where(fresh, jnp.minimum(h, RIM_FIRST_STEP * u), h)
         h = jax.lax.stop_gradient(jnp.where(prime, 0.0, jnp.minimum(h, u - u_end)))
-        y1, err, ps, ks = rk_step(prob.rhs, u, y, -h, (k0, p_last))
-        scale = jnp.where(prime, prob.error_scale(ps[6]), scale)
+        y1, err, p_new, p_low, k_new, k_abs = rk_step_fsal(prob.rhs, u, y, -h, k0, p_last, pre=prob.orientation)
+        scale = jnp.where(prime, prob.error_scale(p_new), scale)
         # the direction's error weighted by u: an error dn at u changes what is left of the
         # duration by about u dn and of the displacement by about u^2 dn (of their scales);
         # not for discrete supports, whose pivot detection needs the direction resolved
@@ -329,17 +339,17 @@ class Stepper:
         h_new = jnp.where(accept, h_new * (u_new / u), h_new)
         h_new = jax.lax.stop_gradient(jnp.where(prime, self.h0, h_new))
         y_new = jnp.where(accept, y1, y)
-        ps_step = jnp.where(prime, ps[6], ps)  # (the prime's stages all sit at the start)
-        pmin = jnp.where(accept | prime, jnp.minimum(pmin, jnp.min(ps_step)), pmin)
-        p_last = jnp.where(accept | prime, ps[6], ps[0])  # the last stage is at the new state
-        k0 = jnp.where(accept | prime, ks[6], ks[0])
+        p_step = jnp.where(prime, p_new, p_low)  # (the prime's stages all sit at the start)
+        pmin = jnp.where(accept | prime, jnp.minimum(pmin, p_step), pmin)
+        p_last = jnp.where(accept | prime, p_new, p_last)  # the last stage is at the new state
+        k0 = jnp.where(accept | prime, k_new, k0)
         piv_new, j_new = self.pivot_of(u_new, y_new)
         # the settled-direction closure of what is left is good to its tolerances (module
         # docstring): in the tail, u^2 |dn/ds| (displacement) and u |dn/ds| (duration),
         # |dn/ds| = u |dn/du| bounded over the step's stages by its start u
         u2 = u_new * u_new
         p0 = prob.r0 * prob.r0 / scale[3]  # (|p| at the start: the length scale is r0^2 / |p0|)
-        dn_ds = u * jnp.max(jnp.abs(ks[:, :3])) * jnp.where(prob.moving, p0 / jnp.abs(ps[6]), 1.0)
+        dn_ds = u * jnp.max(k_abs[:3]) * jnp.where(prob.moving, p0 / jnp.abs(p_new), 1.0)
         guard = jnp.clip(self.opts.duration_rtol, rtol, jnp.sqrt(rtol))  # the energy left (module docstring)
         settled = jax.lax.stop_gradient(accept & (u2 <= guard) & (u2 * dn_ds <= rtol)
                                         & (u_new * dn_ds <= self.opts.duration_rtol))
