@@ -169,7 +169,7 @@ def weighted_err(d, ref, k):
     return float(full.max()), float(pos.max())
 
 
-P3_LANES = 256
+P3_LANES = 128  # slide_batch's default (the fastest measured)
 
 
 def p3(quick, base=None):

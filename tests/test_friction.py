@@ -149,6 +149,28 @@ def test_jit_vmap_consistency_and_rotation_covariance():
     assert float(w2[2]) == pytest.approx(float(w1[2]), rel=1e-12)
 
 
+def test_one_log_asinh_against_numpy_and_its_derivative():
+    """The polygon loads' one-logarithm ``asinh`` (tapjax._core.safe_math.asinh) against
+    numpy's ``arcsinh`` over 600 decades, odd, and its derivative against the closed form
+    ``1/sqrt(1 + x^2)`` (including at 0 and far out) and against central differences."""
+    from tapjax._core.safe_math import asinh
+
+    a = np.concatenate([np.geomspace(1e-300, 1e300, 20001), [0.5, 1.0, 1.0 + 1e-15, 1.0 - 1e-16, 2.0]])
+    x = np.concatenate([a, -a, [0.0]])
+    got = np.asarray(asinh(jnp.asarray(x)))
+    want = np.arcsinh(x)
+    rel = np.abs(got - want) / np.maximum(np.abs(want), 1e-300)
+    assert rel.max() <= 4.5e-16, rel.max()
+    assert np.all(got[: a.size] == -got[a.size: 2 * a.size]) and got[-1] == 0.0
+    xs = jnp.asarray([0.0, 1e-8, -0.3, 0.999999, 1.0, 1.000001, 7.0, -1e5, 1e200])
+    d = np.asarray(jax.vmap(jax.grad(asinh))(xs))
+    np.testing.assert_allclose(d, 1.0 / np.sqrt(1.0 + np.asarray(xs) ** 2), rtol=1e-15)
+    for x0 in [-2.0, -0.5, 0.3, 1.0, 3.0]:
+        h = 1e-6
+        fd = (float(asinh(x0 + h)) - float(asinh(x0 - h))) / (2 * h)
+        assert abs(fd - float(jax.grad(asinh)(x0))) <= 1e-9
+
+
 def test_bad_twist_and_body():
     with pytest.raises(ValueError, match="twist"):
         tj.friction_wrench(tj.disk(0.1, 1.0), S, [1.0, 0.0])

@@ -10,7 +10,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-__all__ = ["safe_norm", "safe_hypot", "safe_unit", "safe_div", "safe_sqrt", "cross2", "perp", "rotate"]
+__all__ = ["safe_norm", "safe_hypot", "safe_unit", "safe_div", "safe_sqrt", "asinh", "cross2", "perp", "rotate"]
 
 
 def _scaled(x, axis):
@@ -70,6 +70,30 @@ def safe_sqrt(x):
     """``sqrt(max(x, 0))`` with a zero (not infinite) gradient at ``x <= 0``."""
     positive = x > 0
     return jnp.where(positive, jnp.sqrt(jnp.where(positive, x, 1.0)), 0.0)
+
+
+@jax.custom_jvp
+def asinh(x):
+    """``asinh(x)`` with one logarithm: ``sign(x) log1p(a + a g)``, ``a = |x|``, ``g = a /
+    (1 + sqrt(1 + a^2))`` below 1 and ``1 / (1/a + sqrt(1/a^2 + 1))`` from 1 on (the same
+    value, without ``a^2`` overflowing).  ``jnp.arcsinh`` evaluates a ``log`` and a
+    ``log1p`` branch and selects: under ``vmap`` both run, and in the polygon loads (one
+    ``asinh`` per edge) that second logarithm cost about a seventh of a heptagon slide.
+    Within 2.2e-16 relative of ``jnp.arcsinh`` for ``|x|`` from 1e-300 to 1e300
+    (tests/test_friction.py); finite up to ``|x|`` about 9e307.  Derivative ``1 / sqrt(1
+    + x^2)`` (also at 0, where the formula's ``|x|`` has none)."""
+    a = jnp.abs(x)
+    small = a < 1.0
+    m = jnp.where(small, a, 1.0 / jnp.where(small, 1.0, a))
+    q = jnp.sqrt(1.0 + m * m)
+    g = jnp.where(small, a / (1.0 + q), 1.0 / (m + q))
+    return jnp.sign(x) * jnp.log1p(a + a * g)
+
+
+@asinh.defjvp
+def _asinh_jvp(primals, tangents):
+    (x,), (dx,) = primals, tangents
+    return asinh(x), dx / jnp.sqrt(1.0 + x * x)
 
 
 def cross2(a, b):

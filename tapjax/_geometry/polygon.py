@@ -36,7 +36,7 @@ from jax.custom_derivatives import SymbolicZero
 
 from .._core.pytree import pytree_dataclass, set_fields
 from .._core.quadrature import gauss_legendre_01
-from .._core.safe_math import cross2, perp, safe_hypot, safe_sqrt, safe_unit
+from .._core.safe_math import asinh, cross2, perp, safe_hypot, safe_sqrt, safe_unit
 from .._core.validation import concrete, points_array, scalar
 from .body import Body, uniform_region_loads
 from .far_field import (FAR_ORDER, FAR_RATIO, far_field_coefficients, far_field_jacobian, far_field_loads,
@@ -104,7 +104,7 @@ def _closed_form(verts, c, with_jacobian=False):
     h2 = h * h
     x = jnp.where(same, length * (ta + tb) / jnp.where(same, tb * ra + ta * rb, 1.0),
                   (tb * ra - ta * rb) / jnp.where(tiny, 1.0, h2))
-    ash = jnp.arcsinh(x)
+    ash = asinh(x)  # (one logarithm: jnp.arcsinh takes two under vmap)
     dg = jnp.where(tiny, 0.0, h2 * ash)
     hd = h * drho
     ivx = 0.5 * jnp.sum(uy * dg + ux * hd)

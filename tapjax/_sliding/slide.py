@@ -201,7 +201,7 @@ def _table_lookup(body, surface, twists, table):
     return jax.vmap(one)(twists) if twists.ndim == 2 else one(twists)
 
 
-def slide_batch(body, surface, twists, theta0=0.0, *, lanes: int = 1024, rtol=DEFAULT_RTOL,
+def slide_batch(body, surface, twists, theta0=0.0, *, lanes: int = 128, rtol=DEFAULT_RTOL,
                 max_steps=DEFAULT_MAX_STEPS, s_max=DEFAULT_S_MAX, duration_rtol=None, devices=None,
                 throw: bool = False) -> SlideResult:
     """Many slides to rest, fast: the forward-only batch of :func:`slide`.
@@ -215,7 +215,10 @@ def slide_batch(body, surface, twists, theta0=0.0, *, lanes: int = 1024, rtol=DE
         one step in every lane and a lane whose slide has stopped takes the next one, so
         the batch costs about the *mean* number of steps per slide, where ``jax.vmap``
         of :func:`slide` costs the *largest* (:mod:`tapjax._sliding.batch_loop`).
-        Results do not depend on it (nor on the order of the batch).
+        Results do not depend on it (nor on the order of the batch).  The default 128
+        was the fastest measured on this project's 2-core CPU (random heptagon slides at
+        rtol 1e-8, one device: 128 lanes about 1.6x 1024 lanes; squares 1.7x, disks
+        1.06x; 256 and 384 no faster than 128).
     rtol, max_steps, s_max, duration_rtol : as for :func:`slide` (traced: new values do
         not recompile).  ``duration_rtol=float("inf")`` is the fast final-pose mode.
     devices : devices to split the batch over (default: all local devices; start Python
