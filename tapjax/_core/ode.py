@@ -2,10 +2,10 @@
 
 One step, with the seven stages evaluated in a ``lax.fori_loop`` so that the
 right-hand side appears once in the compiled program (compile time grows with the
-number of copies of the friction loads, not with the number of stages); used by the
-slide integrator (which reuses the last stage as the next step's first: six
-evaluations per step) and by the axisymmetric table's integration in the direction
-angle.
+number of copies of the friction loads, not with the number of stages).
+:func:`rk_step_fsal` serves the slide integrator (the last stage reused as the next
+step's first: six evaluations per step, the stages accumulated), :func:`rk_step` the
+axisymmetric table's integration in the direction angle.
 """
 
 from __future__ import annotations
@@ -32,43 +32,29 @@ _B_ERR = _B - np.array([5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339
 _WEIGHTS = np.concatenate([_A, _B_ERR[None, :]])
 
 
-def rk_step(f, x, y, h, first=None):
+def rk_step(f, x, y, h):
     """One Dormand-Prince 5(4) step of ``dy/dx = f(x, y)[0]`` from ``x`` to ``x + h``
-    (``h`` may be negative).
+    (``h`` may be negative; the axisymmetric table's integration).
 
     ``f(x, y)`` returns ``(dy/dx, aux)`` with ``aux`` a scalar of ``y``'s dtype.  Returns
     the fifth-order state, the embedded error estimate and the ``aux`` of every stage
     (shape (7,)); the last stage is evaluated at ``(x + h, y1)`` itself (the FSAL
-    property), so it is the first stage of the next step.
-
-    ``first = (k0, aux0)``: the first stage, already evaluated at ``(x, y)`` (the
-    previous step's last stage, or the same point after a rejected step); only the six
-    others are evaluated, and the stage derivatives ``(7,) + y.shape`` are returned as
-    a fourth value.  A step with ``h = 0`` evaluates every stage at ``(x, y)`` whatever
-    ``k0`` is: its last stage *is* ``f(x, y)`` (how a loop primes ``k0`` without a
-    second copy of ``f`` in the program).
+    property).  Loops that reuse it as the next step's first use :func:`rk_step_fsal`.
     """
     dtype = y.dtype
     a, c = jnp.asarray(_A, dtype), jnp.asarray(_C, dtype)
     ks = jnp.zeros((7,) + y.shape, dtype)
     auxs = jnp.zeros(7, dtype)
-    lower = 0
-    if first is not None:
-        k0, aux0 = first
-        ks, auxs = ks.at[0].set(k0), auxs.at[0].set(aux0)
-        lower = 1
 
     def stage(j, carry):
         ks, auxs = carry
         kj, aj = f(x + c[j] * h, y + h * jnp.tensordot(a[j], ks, axes=1))
         return ks.at[j].set(kj), auxs.at[j].set(aj)
 
-    ks, auxs = jax.lax.fori_loop(lower, 7, stage, (ks, auxs))
+    ks, auxs = jax.lax.fori_loop(0, 7, stage, (ks, auxs))
     y1 = y + h * jnp.tensordot(jnp.asarray(_B, dtype), ks, axes=1)
     err = h * jnp.tensordot(jnp.asarray(_B_ERR, dtype), ks, axes=1)
-    if first is None:
-        return y1, err, auxs
-    return y1, err, auxs, ks
+    return y1, err, auxs
 
 
 def rk_step_fsal(f, x, y, h, k0, aux0, pre=None):
@@ -91,8 +77,9 @@ def rk_step_fsal(f, x, y, h, k0, aux0, pre=None):
     Returns ``(y1, err, aux_last, aux_min, k_last, k_absmax)``: the fifth-order state,
     the embedded error estimate, the ``aux`` of the last stage (at ``(x + h, y1)``) and
     the smallest over the seven stages, the last stage's derivative (the next step's
-    first) and the elementwise largest ``|k|`` over the stages.  ``h = 0`` evaluates
-    every stage at ``(x, y)``, as :func:`rk_step` does.
+    first) and the elementwise largest ``|k|`` over the stages.  A step with ``h = 0``
+    evaluates every stage at ``(x, y)`` whatever ``k0`` is: its last stage *is* ``f(x,
+    y)`` (how a loop primes ``k0`` without a second copy of ``f`` in the program).
     """
     dtype = y.dtype
     wts, c = jnp.asarray(_WEIGHTS, dtype), jnp.asarray(_C, dtype)

@@ -222,8 +222,8 @@ class Problem:
     def orientation(self, u, y):
         """``(cos, sin)`` of the orientation at ``y``: the right-hand side's part that
         the Runge-Kutta stage loop computes at its stage boundaries (computed once per
-        stage: fused into the loads' consumers they were computed five times, a quarter
-        of a polygon slide's step)."""
+        stage: fused into the loads' consumers they were computed five times, and a step
+        cost about a quarter more)."""
         theta = self.theta0 + y[5]
         return jnp.cos(theta), jnp.sin(theta)
 
