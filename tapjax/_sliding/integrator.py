@@ -227,10 +227,10 @@ class Problem:
         theta = self.theta0 + y[5]
         return jnp.cos(theta), jnp.sin(theta)
 
-    def rhs(self, u, y, orientation=None):
+    def rhs(self, u, y, orientation):
         """``dy/du`` and the dissipation rate ``p`` (``orientation``: :meth:`orientation`
-        at ``(u, y)``, computed here if not given)."""
-        cos_t, sin_t = self.orientation(u, y) if orientation is None else orientation
+        at ``(u, y)``, which the stage loop computes at its boundaries)."""
+        cos_t, sin_t = orientation
         nn, a, p = jax.lax.optimization_barrier(_accel(self.body, self.surface, self.k, y[:3], cos_t, sin_t))
         r0, k = self.r0, self.k
         scale = r0 * r0 * u / p
@@ -319,8 +319,8 @@ class Stepper:
         # the direction's error weighted by u: an error dn at u changes what is left of the
         # duration by about u dn and of the displacement by about u^2 dn (of their scales);
         # not for discrete supports, whose pivot detection needs the direction resolved
-        w = u if prob.support is None else jnp.ones_like(u)
-        en = jnp.max(jnp.abs(err) / scale * jnp.concatenate([jnp.broadcast_to(w, (3,)), jnp.ones(4, u.dtype)])) / rtol
+        rel = jnp.abs(err) / scale
+        en = jnp.maximum(jnp.max(rel[:3]) * (u if prob.support is None else 1.0), jnp.max(rel[3:])) / rtol
         en = jax.lax.stop_gradient(jnp.where(jnp.isfinite(en), en, jnp.inf))
         accept = (en <= 1.0) & ~prime
         fac = jnp.clip(0.9 * jnp.where(en > 0, en, 1e-10) ** -0.2, 0.2, 5.0)
