@@ -36,8 +36,17 @@ Table 6.8's rotation spread per translation), expected-distance: the world's spr
 minimising the expected taps to go of its value table (``lookahead="value"``; its first
 version, the two-tap lookahead, is printed beside it in the full run).  The full run also
 prints the floor of each task (the fewest exact taps that can make it: 10 deg in 10 mm
-lies outside one tap's cone) and whether the expected-distance planner needs fewer taps
-(median, p90, mean) than every thesis planner that reaches the goal.  ``--only LABELS``
+lies outside one tap's cone), the best probability any planner has of finishing within
+1-5 taps under the expected-distance planner's linearised model
+(:meth:`~tapjax.planning.error_planners.ErrorPlanner.finish_within`: what that model
+allows a median and a 90th percentile to be) beside each row's sampled fractions, and
+whether the expected-distance planner needs fewer taps (median, p90, mean) than every
+thesis planner that reaches the goal.  It also runs the thesis task with the rod's usable
+incidence imposed (section 5.2.5: 15-20 deg; rows ``| incidence 15 deg`` and ``| incidence
+20 deg``), every planner made for that device: with tapjax's rigid-body impact the
+unlimited rod's cone (0.71 deg/mm) makes the task a two-tap one for every good planner,
+while 15 deg leaves 0.15 deg/mm and a task of at least three taps, nearer the thesis's
+five.  ``--only LABELS``
 (row labels separated by ``;``) runs some rows only.
 
 Figures (``run(..., quick)`` writes them; ``--plot DIR`` of the command line too): one
@@ -62,6 +71,7 @@ THESIS = "Sec. 7.1-7.2 (Figs. 7.3-7.14), Sec. 7.3.1 (Fig. 7.15): positioning exp
 TASK = (0.010, math.radians(10.0))
 HARD_ROTATION = math.radians(25.0)  # a harder task (full run only): 10 mm with 25 deg
 TWO_TAP = "expected-distance (two-tap lookahead)"  # the first version (rows of the full run)
+INCIDENCE = (15.0, 20.0)  # deg (full run): rows with the rod's usable incidence of section 5.2.5 imposed
 AIM = 0.7  # rows "aim": the planner's tolerance is this fraction of the task's (success still judged at 1 mm / 1 deg)
 TOL = (1e-3, math.radians(1.0))
 MAX_TAPS = 12
@@ -144,6 +154,21 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
         planners[TWO_TAP] = planners["expected-distance"].replace(lookahead="two-tap")
         timing[TWO_TAP] = {"make": 0.0}
         kinds = kinds + (TWO_TAP,)
+    # the thesis's rod with its usable incidence imposed (section 5.2.5: 15-20 deg): the same
+    # planners for that device (the same compiled closed loop per kind)
+    limited = {}
+    for inc in ([] if quick else INCIDENCE):
+        tag = _incidence_tag(inc)
+        if only is not None and not any(label.endswith(tag) for label in only):
+            continue
+        dev_i = s.device.replace(max_incidence=math.radians(inc))
+        limited[tag] = world_dev.replace(max_incidence=math.radians(inc))
+        for kind in tj.PLANNER_KINDS:
+            if kind not in kinds:
+                continue
+            opts = dict(table=table)
+            planners[kind + tag] = (tj.planner(kind, device=limited[tag], parameter_sd=psd, **opts)
+                                    if kind == "expected-distance" else tj.planner(kind, device=dev_i, **opts))
 
     @jax.jit
     def sim(plan, dev, nz, st, g, k):  # every planner is a pytree: one program per kind
@@ -169,18 +194,20 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
     configs += [] if quick else [(f"{k} @ 25 deg", k, world_dev, noise) for k in tj.PLANNER_KINDS]
     configs += [] if quick else [(TWO_TAP, TWO_TAP, world_dev, noise),
                                  (f"{TWO_TAP} @ 25 deg", TWO_TAP, world_dev, noise)]
-    configs = [c for c in configs if c[1] in planners]
+    configs = [c + (c[1],) for c in configs]  # (label, kind, world device, noise, planner key)
+    configs += [(k + tag, k, dev_t, noise, k + tag) for tag, dev_t in limited.items() for k in tj.PLANNER_KINDS]
+    configs = [c for c in configs if c[4] in planners]
     if only is not None:
         configs = [c for c in configs if c[0] in only]
     sims = {}
-    for label, kind, dev, nz in configs:
+    for label, kind, dev, nz, key in configs:
         g_cfg = goal_hard if " @ " in label else goal
         if kind not in sims:
             t0 = time.perf_counter()
-            sims[kind] = sim.lower(planners[kind], dev, nz, start, goal, keys).compile()
-            timing[kind]["compile"] = time.perf_counter() - t0
+            sims[kind] = sim.lower(planners[kind if kind in planners else key], dev, nz, start, goal, keys).compile()
+            timing.setdefault(kind, {"make": float("nan")})["compile"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        plan = planners[kind]
+        plan = planners[key]
         if ", aim " in label:
             # the expected-distance value table is built for a tolerance: rebuilt for the aim
             plan = plan.with_tolerance(plan.tolerance * AIM)
@@ -190,8 +217,9 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
         st["seconds"] = dt
         results[label] = (r, st)
         base = label.split(" + ")[0]
-        says = "(10 mm with 25 deg: not in the thesis)" if " @ " in label else THESIS_SAYS.get(
-            base, THESIS_SAYS.get(label, ""))
+        says = ("(10 mm with 25 deg: not in the thesis)" if " @ " in label else
+                "(the rod's usable incidence, Sec. 5.2.5, imposed)" if " | " in label else
+                THESIS_SAYS.get(base, THESIS_SAYS.get(label, "")))
         rows.append(f"  {label:36s} {100 * st['success']:6.1f} % {100 * st['within10']:6.1f} %  "
                     f"{st['median']:4.0f} {st['mean']:5.2f} {st['p90']:4.0f} {st['worst']:5d}   "
                     f"{st['replans_mean']:5.2f} "
@@ -223,22 +251,19 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
                 v = float(ev.value_of(jnp.zeros(3), jnp.array([TASK[0], 0.0, rot])))
                 lines.append(f"expected-distance value table: {v:.2f} expected taps to go for the {name} "
                              f"({TASK[0] * 1e3:.0f} mm with {math.degrees(rot):.0f} deg)")
-    for suffix, name in (("", "thesis task 10 mm with 10 deg"), (" @ 25 deg", "harder task 10 mm with 25 deg")):
+    worlds = [("", "thesis task 10 mm with 10 deg", TASK[1]), (" @ 25 deg", "harder task 10 mm with 25 deg",
+                                                                  HARD_ROTATION)]
+    worlds += [(tag, f"thesis task, rod incidence <= {tag.split()[-2]} deg", TASK[1]) for tag in limited]
+    for suffix, name, rot in worlds:
+        ev = planners.get("expected-distance" + suffix.replace(" @ 25 deg", ""))
+        if ev is not None and getattr(ev, "value", None) is not None and any(_world_of(k) == suffix for k in results):
+            lines += _bound_lines(ev, results, jnp, suffix, name, rot)
+    for suffix, name, _ in worlds:
         thesis_rows = {k: results[f"{k}{suffix}"][1] for k in ("exact-two-tap", "conservative-two-tap", "multi-tap")
                        if f"{k}{suffix}" in results}
-        if f"expected-distance{suffix}" not in results or not thesis_rows:
-            continue
-        ed = results[f"expected-distance{suffix}"][1]
-        reached = {k: v for k, v in thesis_rows.items() if v["success"] > 0}
-        cmp = {q: all(ed[q] < v[q] for v in reached.values()) for q in ("median", "p90", "mean")}
-        lines.append(f"{name}: expected-distance (value) median / mean / p90 / worst {ed['median']:.0f} / "
-                     f"{ed['mean']:.2f} / {ed['p90']:.0f} / {ed['worst']}, success {100 * ed['success']:.1f} %; "
-                     + "; ".join(f"{k} {v['median']:.0f} / {v['mean']:.2f} / {v['p90']:.0f} / {v['worst']}, "
-                                 f"{100 * v['success']:.1f} %" for k, v in thesis_rows.items())
-                     + (f" -- fewer taps than every thesis planner that reaches the goal: median "
-                        f"{'yes' if cmp['median'] else 'no'}, p90 {'yes' if cmp['p90'] else 'no'}, mean "
-                        f"{'yes' if cmp['mean'] else 'no'}" if reached else
-                        " -- no thesis planner reaches the goal (nothing to compare the tap counts with)"))
+        if f"expected-distance{suffix}" in results and thesis_rows:
+            lines.append(_fewer_line(name, "expected-distance", results[f"expected-distance{suffix}"][1],
+                                     thesis_rows))
     if not quick and only is None:
         lines += _square_rows(tj, jax, jnp, out, progress)
     files = [write_csv(out / "summary.csv", ["config", "planner", "runs", "success", "success_within_10", "median_taps",
@@ -251,6 +276,52 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
         lines.append(f"figures failed: {type(err).__name__}: {err}")
     return {"name": NAME, "thesis": THESIS, "lines": lines, "files": files,
             "stats": {k: v[1] for k, v in results.items()}}
+
+
+def _fewer_line(name, ours, ed, thesis_rows):
+    """Whether the planner ``ours`` needs fewer taps than every thesis planner that reaches the goal."""
+    reached = {k: v for k, v in thesis_rows.items() if v["success"] > 0}
+    cmp = {q: all(ed[q] < v[q] for v in reached.values()) for q in ("median", "p90", "mean")}
+    return (f"{name}: {ours} median / mean / p90 / worst {ed['median']:.0f} / "
+            f"{ed['mean']:.2f} / {ed['p90']:.0f} / {ed['worst']}, success {100 * ed['success']:.1f} %; "
+            + "; ".join(f"{k} {v['median']:.0f} / {v['mean']:.2f} / {v['p90']:.0f} / {v['worst']}, "
+                        f"{100 * v['success']:.1f} %" for k, v in thesis_rows.items())
+            + (f" -- fewer taps than every thesis planner that reaches the goal: median "
+               f"{'yes' if cmp['median'] else 'no'}, p90 {'yes' if cmp['p90'] else 'no'}, mean "
+               f"{'yes' if cmp['mean'] else 'no'}" if reached else
+               " -- no thesis planner reaches the goal (nothing to compare the tap counts with)"))
+
+
+def _incidence_tag(inc):
+    return f" | incidence {inc:g} deg"
+
+
+def _world_of(label):
+    """The world suffix of a row label: '', ' @ 25 deg' or an incidence tag."""
+    for tag in [" @ 25 deg"] + [_incidence_tag(inc) for inc in INCIDENCE]:
+        if label.endswith(tag):
+            return tag
+    return ""
+
+
+def _bound_lines(ev, results, jnp, suffix, name, rot, taps=5):
+    """The best probability of finishing within k taps under the expected-distance
+    planner's model (:meth:`ErrorPlanner.finish_within`) for one task and world, beside
+    the fraction of each of its rows' runs that did, and what it implies for any planner's
+    median and 90th percentile."""
+    best = np.asarray(ev.finish_within(jnp.zeros(3), jnp.array([TASK[0], 0.0, rot]), taps=taps).best)
+    q = {p: next((k for k, b in zip(range(1, taps + 1), best) if b >= p), None) for p in (0.5, 0.9)}
+    lines = [f"bound, {name}: under the expected-distance planner's linearised model the best probability of "
+             f"finishing within 1..{taps} taps (any choice of its candidate taps, knowing the taps left) is "
+             + " / ".join(f"{b:.3f}" for b in best)
+             + (f": in that model no planner's median is below {q[0.5]} taps nor its 90th percentile below "
+                f"{q[0.9]}" if q[0.5] and q[0.9] else "")]
+    for label, (r, st) in results.items():
+        if _world_of(label) == suffix and " + " not in label and not label.startswith("round"):
+            taps_, ok = np.asarray(r.taps), np.asarray(r.success)
+            frac = [float(np.mean(ok & (taps_ <= k))) for k in range(1, taps + 1)]
+            lines.append(f"  {label:44s} sampled P(taps <= 1..{taps}) " + " / ".join(f"{f:.3f}" for f in frac))
+    return lines
 
 
 def _floor_lines(cone):
@@ -366,7 +437,7 @@ def _figures(out, results, planners, start, goal, quick):
 
     files = []
     for label, (r, st) in results.items():
-        if " + " in label or " @ " in label:
+        if " + " in label or " @ " in label or not st["success"] > 0:
             continue
         # a typical run: the median number of taps among the successes
         taps = np.asarray(r.taps)
@@ -431,7 +502,7 @@ def _figures(out, results, planners, start, goal, quick):
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     bins = np.arange(0, MAX_TAPS + 2) - 0.5
     for label, (r, st) in results.items():
-        if " + " in label or " @ " in label:
+        if " + " in label or " @ " in label or " | " in label:
             continue
         t = np.asarray(r.taps)[np.asarray(r.success)]
         ax.hist(t, bins=bins, histtype="step", label=label)

@@ -213,6 +213,111 @@ def test_noise_free_value_is_one_exactly_on_the_one_tap_set():
     assert float(ep.box_probability(2e-3, 0.0, S0, _VTOL)) == 0.0
 
 
+def _within(dev, psd, cone, taps=5):
+    return np.asarray(ep.within_table(cone, dev, psd, _VTOL, _VEXT, shape=_VSHAPE, candidates=8, away=True,
+                                      taps=taps))
+
+
+def _best_of_candidates(cone, dev, psd, W, k):
+    """``(D, A) -> max_taps P_in + (1 - P_in) E[W_{k-1}]`` (W_0 = 0), one step recomputed."""
+    prev = jnp.asarray(W[k - 2]) if k > 1 else jnp.zeros(_VSHAPE)
+
+    def best(D, A):
+        _, _, ok, p_in, Dn, An, _ = ep._tap_landings(cone, dev, psd, 8, True, D, A, _VTOL)
+        return jnp.max(ep._within_from(prev, _VEXT, cone, _VTOL, ok, p_in, Dn, An))
+    return jax.jit(jax.vmap(jax.vmap(best, (None, 0)), (0, None)))
+
+
+def test_finish_within_table_solves_its_recursion():
+    """The budget-k table W (the best probability of finishing within k taps, synthetic
+    cone with errors): 1 inside the tolerance, in [0, 1], not decreasing in k, and its own
+    recursion W_k = max P_in + (1 - P_in) E[W_{k-1}] (one step recomputed at every node;
+    W_1 the largest one-tap hit probability).  Without errors W_1 is 1 exactly on the
+    direct one-tap set (value 1) and 0 where no exact tap of the device lands in the
+    tolerance (value >= 2, itself checked by brute force above)."""
+    dev = DEV.replace(speed_sd=0.025)
+    psd = jnp.asarray((1.0, 0.3, 0.0))
+    cone = _noisy_grid()
+    W = _within(dev, psd, cone)
+    Dg, Ag = (np.asarray(ep.value_grid(n, e)) for n, e in zip(_VSHAPE, _VEXT))
+    inside = (Dg[:, None] <= float(_VTOL[0])) & (Ag[None, :] <= float(_VTOL[1]))
+    assert np.all(W[:, inside] == 1.0) and np.all((W >= 0) & (W <= 1)) and np.all(np.diff(W, axis=0) >= 0)
+    for k in (1, 3):
+        np.testing.assert_allclose(W[k - 1][~inside], np.asarray(_best_of_candidates(cone, dev, psd, W, k)(Dg, Ag))
+                                   [~inside], atol=1e-12)
+    assert 0.2 < np.mean(W[1][~inside]) < np.mean(W[2][~inside]) < 1.0
+    cone0, V0, _, _ = _value(DEV, (0.0, 0.0, 0.0))
+    W0 = _within(DEV, jnp.zeros(3), cone0)  # (the same compiled table)
+    np.testing.assert_array_equal(W0[0][V0 == 1.0], 1.0)
+    np.testing.assert_array_equal(W0[0][V0 >= 2.0], 0.0)
+    assert np.sum(V0 == 1.0) > 10 and np.sum(V0 >= 2.0) > 10
+
+
+def _pickers(cone, dev, psd, V, W):
+    """The two policies of the sampled runs, compiled once: "budget" -- the tap of the
+    largest probability of finishing within the taps left (W) -- and "value" (least
+    expected taps to go on V): ``(D, A, left) -> (u, a, S)`` of the chosen tap's landing."""
+    Wj, Vj = jnp.asarray(W), jnp.asarray(V)
+
+    def make(rule):
+        def pick(D, A, left):
+            G, ok, landing, (s, t), (p_in, Dn, An) = ep._within_values(cone, dev, psd, 8, True, Wj, _VEXT, D, A,
+                                                                        _VTOL)
+            Q = ep._q_from(Vj, _VEXT, cone, _VTOL, ok, p_in, Dn, An)
+            i = jnp.argmax(G[left - 1]) if rule == "budget" else ep._value_pick(Q, ep._tie(landing, _VTOL))[0]
+            _, S = ep._line_covariances(cone, dev, psd, s[i][None], t[i][None])
+            return landing[0][i], landing[1][i], S[0]
+        return jax.jit(jax.vmap(pick, (0, 0, None)))
+    return {rule: make(rule) for rule in ("budget", "value")}
+
+
+def _sampled_runs(pick, D0, A0, n, taps, seed):
+    """Sampled runs under the linearised Gaussian model: each tap's landing drawn from its
+    covariance (line frame), the exact disk-and-window test for a hit, the next state
+    re-expressed along the new line (D' = |(u + e_x, e_y)|, A' = a + e_theta)."""
+    rng = np.random.default_rng(seed)
+    D, A = np.full(n, D0), np.full(n, A0)
+    finished = np.zeros(n, dtype=int)  # the tap that finished, 0: not yet
+    for k in range(1, taps + 1):
+        u, a, S = (np.asarray(v) for v in pick(jnp.asarray(D), jnp.asarray(A), jnp.asarray(taps - k + 1)))
+        z = np.einsum("nij,nj->ni", np.linalg.cholesky(S + 1e-30 * np.eye(3)), rng.standard_normal((n, 3)))
+        x, y, th = u + z[:, 0], z[:, 1], a + z[:, 2]
+        hit = (np.hypot(x, y) <= float(_VTOL[0])) & (np.abs(th) <= float(_VTOL[1])) & (finished == 0)
+        finished[hit] = k
+        D, A = np.hypot(x, y), th
+    return np.array([np.mean((finished > 0) & (finished <= k)) for k in range(1, taps + 1)])
+
+
+@pytest.mark.slow
+def test_finish_within_against_sampled_runs():
+    """The best probability of finishing within k taps (first tap at the state itself,
+    the rest on the table: Gauss-Hermite quadrature on interpolated tables, hits by
+    box_probability, which drops the position-rotation correlation) against 3,000
+    sampled runs of the policy it describes (each tap the largest probability of
+    finishing within the taps left; exact hit test, states off the grid) under the
+    same Gaussian model with uncorrelated errors and a lateral spread well below the
+    tolerance (box_probability's domain, as for the thesis set-up's taps): within 0.015
+    for one tap (there only box_probability approximates) and 0.03 for two and three;
+    and the value rule's sampled runs (least expected taps) never finish within k taps
+    more often than that, beyond 0.03."""
+    n = 9
+    z = jnp.zeros((n, 3, 3))
+    jp = z.at[:, 0, 0].set(0.05).at[:, 1, 2].set(0.01).at[:, 2, 1].set(1.0)  # mu -> x, e -> y, torque scale -> theta
+    cone = _grid(12.0, n).replace(jac_a=z, jac_b=z, jac_p=jp)
+    dev, psd = DEV, jnp.asarray((1.0, 0.3, 1.0))  # no speed error: uncorrelated landings
+    V = np.asarray(ep.value_table(cone, dev, psd, _VTOL, _VEXT, 12.0, shape=_VSHAPE, candidates=8, away=True)[0])
+    W = _within(dev, psd, cone, taps=4)
+    pick = _pickers(cone, dev, psd, V, W)
+    G = jax.jit(lambda D, A: ep._within_values(cone, dev, psd, 8, True, jnp.asarray(W), _VEXT, D, A, _VTOL)[0])
+    for i, (D0, A0) in enumerate([(0.017, 3.9 * DEG), (0.0129, 15 * DEG), (0.0314, 30 * DEG)]):
+        best = np.asarray(jnp.max(G(D0, A0), axis=1))
+        for k in (1, 2, 3):
+            sampled = _sampled_runs(pick["budget"], D0, A0, 3000, k, seed=10 * i + k)[-1]
+            assert sampled == pytest.approx(best[k - 1], abs=0.015 if k == 1 else 0.03), (D0, A0, k, best)
+        value = _sampled_runs(pick["value"], D0, A0, 3000, 3, seed=100 + i)
+        assert np.all(value <= best[:3] + 0.03), (D0, A0, value, best)
+
+
 def test_box_probability_against_sampling():
     """P_in of an offset landing against sampling of the disk and angle window (the chord
     averaged over the lateral error: within a few per cent)."""
@@ -373,6 +478,16 @@ def test_expected_taps_agree_with_the_closed_loop(plans):
     assert np.all(np.asarray(runs.success))
     se = taps.std(ddof=1) / math.sqrt(n)
     assert abs(taps.mean() - expected) <= 3 * se + 0.1, (taps.mean(), expected, se)
+    # the value rule does not finish within k taps more often than the model's best allows
+    # (3 standard errors and 0.03 for the model), and nearly as often at the floor (3 taps)
+    best = np.asarray(plan.finish_within(jnp.zeros(3), goal, taps=5).best)
+    assert np.all(np.diff(best) >= 0) and best[-1] > 0.99 and best[1] < 0.05
+    frac = np.array([np.mean(taps <= k) for k in range(1, 6)])
+    allow = 3 * np.sqrt(np.maximum(best * (1 - best), 0.01) / n) + 0.03
+    assert np.all(frac <= best + allow), (frac, best)
+    assert frac[2] >= best[2] - allow[2] - 0.05, (frac, best)
+    with pytest.raises(ValueError, match="taps"):
+        plan.finish_within(jnp.zeros(3), goal, taps=0)
     tight = jnp.array([0.5e-3, 0.5 * DEG])
     assert int(plan(jnp.zeros(3), goal, tight).taps_left) in (1, 2)
     rebuilt = plan.with_tolerance(tight)

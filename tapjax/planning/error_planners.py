@@ -116,6 +116,16 @@ is constant for a given translation whatever the rotation.  The ellipse is the s
     small shared machine, once per planner; a plan evaluates 481 candidates at 27 nodes
     each.
 
+    *Finishing within k taps.*  :func:`within_table` solves, on the same grid, candidates
+    and model, the budget-``k`` programme ``W_k = max_taps P_in + (1 - P_in) E[W_{k-1} |
+    miss]`` (``W_0 = 0`` outside the tolerance, 1 inside; the miss's expectation as for
+    ``Q``, the table clamped at its edge): ``W_k(D, A)`` the largest probability that any
+    choice of the candidate taps, knowing how many taps are left, finishes within ``k``
+    taps -- within the model, a bound on every planner's ``P(taps <= k)`` and so on its
+    quantiles, up to the table's quadrature and interpolation
+    (:meth:`ErrorPlanner.finish_within` evaluates the first tap at the state itself;
+    sampled runs of the policy it describes agree within 0.03 in the tests).
+
     ``lookahead="two-tap"`` (the first version): the score of a candidate is the
     probability of missing the tolerance after it (the direct tap) or after it and the
     direct tap from its landing (a two-tap plan): ``1 - P_reach P_hit`` with ``P_hit``
@@ -154,7 +164,7 @@ from .backprojection import ReachableCone, reachable_cone
 from .reachability import scale_unit_tap, wrap_angle
 from .sensitivity import nominal_tap
 
-__all__ = ["ErrorPlanner", "tap_covariance", "hit_probability", "multi_tap_cones",
+__all__ = ["ErrorPlanner", "FinishWithin", "within_table", "tap_covariance", "hit_probability", "multi_tap_cones",
            "conservative_interval", "value_table", "value_grid", "value_at", "box_probability"]
 
 _SLACK = 1e-9
@@ -301,6 +311,34 @@ class ErrorPlanner:
                                    shape=self.value.shape, candidates=self.candidates, away=self.away)
         return self.replace(tolerance=tol, value_tolerance=tol, value=V)
 
+    def finish_within(self, pose, goal, taps=6):
+        """:class:`FinishWithin` at ``goal - pose`` (world poses, any batch shape ``(..., 3)``):
+        under the planner's linearised model, the largest probability that any choice of its
+        candidate taps finishes within ``k = 1..taps`` taps (``taps`` static) -- the first
+        tap evaluated at the state itself, the later ones on :func:`within_table`.
+        Expected-distance with ``lookahead="value"`` only.  Building the table is one
+        value-table sweep per ``k`` (about 3 s each at the default grid on this project's
+        2-core machine)."""
+        if self.value is None:
+            raise ValueError("finish_within needs the expected-distance planner with lookahead='value'")
+        if int(taps) != taps or int(taps) < 1:
+            raise ValueError(f"taps must be an integer >= 1, got {taps!r}")
+        K = int(taps)
+        W = within_table(self.cone, self.device, self.parameter_sd, self.value_tolerance, self.value_extent,
+                         shape=self.value.shape, candidates=self.candidates, away=self.away, taps=K)
+        d = jnp.asarray(goal) - jnp.asarray(pose)
+        D, A = jnp.hypot(d[..., 0], d[..., 1]), wrap_angle(d[..., 2])
+        tol = self.value_tolerance
+
+        def at(Di, Ai):
+            G = _within_values(self.cone, self.device, self.parameter_sd, self.candidates, self.away, W,
+                               self.value_extent, Di, Ai, tol)[0]
+            done = (Di <= tol[0]) & (jnp.abs(Ai) <= tol[1])
+            return jnp.where(done, 1.0, jnp.max(G, axis=1))
+
+        flat = jax.vmap(at)(D.reshape(-1), A.reshape(-1))
+        return FinishWithin(jnp.arange(1, K + 1), flat.reshape(D.shape + (K,)))
+
     def value_of(self, pose, goal):
         """The value table at ``goal - pose`` (world poses): the expected taps to go of the
         value rule (0 inside the tolerance it was built for; expected-distance with
@@ -315,6 +353,19 @@ class ErrorPlanner:
         """The planner's :class:`ReachableCone` (its edge narrowed by ``cone_margin``; the
         name the first planners used)."""
         return self.cone
+
+
+@pytree_dataclass
+class FinishWithin:
+    """The probability of finishing within ``taps`` (K,) ``= 1..K`` taps under an
+    expected-distance planner's linearised model (:meth:`ErrorPlanner.finish_within`):
+    ``best`` (..., K) the largest that any choice of its candidate taps reaches, tap by
+    tap knowing the taps left (the budget-``k`` programme of :func:`within_table`): within
+    the model, no planner of the same candidates does better (up to the table's
+    quadrature and interpolation, checked against sampled runs in the tests)."""
+
+    taps: jax.Array
+    best: jax.Array
 
 
 def _command(P, pose, phi, s, t):
@@ -522,20 +573,26 @@ def _per_tap(cone):
     return jnp.max(jnp.where(ok, hi, 0.0)), jnp.max(jnp.where(ok, r * hi, 0.0))
 
 
+def _bilinear(T, extent, D, A):
+    """The table ``T`` ((nD, nA) over :func:`value_grid` nodes of ``extent``) at ``(|D|,
+    |A|)`` (any shape), bilinear; clamped to the grid (beyond it: the edge's value)."""
+    nD, nA = T.shape
+    i, fi = _grid_position(jnp.abs(D), extent[0], nD)
+    j, fj = _grid_position(jnp.abs(A), extent[1], nA)
+    return (T[i, j] * (1 - fi) * (1 - fj) + T[i + 1, j] * fi * (1 - fj) + T[i, j + 1] * (1 - fi) * fj
+            + T[i + 1, j + 1] * fi * fj)
+
+
 def value_at(V, extent, cone, D, A):
     """The value table ``V`` ((nD, nA) over :func:`value_grid` nodes of ``extent = (D_max
     [m], A_max [rad])``) at the states ``(D, |A|)`` (any shape), bilinear; beyond the grid
     the value at its edge plus the taps the excess needs at least (the excess distance
     over the longest tap, the excess rotation over the largest rotation of one tap)."""
-    nD, nA = V.shape
     D = jnp.abs(D)
     A = jnp.abs(A)
-    i, fi = _grid_position(D, extent[0], nD)
-    j, fj = _grid_position(A, extent[1], nA)
-    v = (V[i, j] * (1 - fi) * (1 - fj) + V[i + 1, j] * fi * (1 - fj) + V[i, j + 1] * (1 - fi) * fj
-         + V[i + 1, j + 1] * fi * fj)
     longest, rot = _per_tap(cone)
-    return v + jnp.maximum(D - extent[0], 0.0) / longest + jnp.maximum(A - extent[1], 0.0) / rot
+    return (_bilinear(V, extent, D, A) + jnp.maximum(D - extent[0], 0.0) / longest
+            + jnp.maximum(A - extent[1], 0.0) / rot)
 
 
 def _chol3(S):
@@ -562,10 +619,12 @@ def box_probability(u, a, S, tolerance):
     along the line from the goal, ``a`` [rad] the rotation from the goal's) and covariance
     ``S`` (..., 3, 3) lies in the tolerance ``|(x, y)| <= tol_x``, ``|theta| <= tol_theta``:
     the disk's chord ``|x| <= sqrt(tol_x^2 - y^2)`` averaged over the lateral error ``y``
-    by the 5-node Gauss-Hermite rule (exact for a lateral spread much smaller than the
-    tolerance, the usual case; a few per cent high for an isotropic spread of the
-    tolerance's size), the position and rotation errors taken as independent (their
-    correlation dropped)."""
+    by the 5-node Gauss-Hermite rule, the position and rotation errors taken as independent
+    (their correlation dropped).  Exact for a lateral spread much smaller than the
+    tolerance, the usual case (the thesis set-up's lateral errors are about 0.1 mm per
+    10 mm of tap); for an isotropic position spread ``s`` it is off where the chord's
+    kink meets the nodes (against sampling: 0.890 for 0.864 at ``s = 0.5 tol_x``, 0.405
+    for 0.500 at ``0.85 tol_x``, 0.317 for 0.292 at ``1.2 tol_x``)."""
     Phi = lambda z: 0.5 * (1.0 + erf(z / math.sqrt(2.0)))  # noqa: E731
     u = jnp.asarray(u)
     sx = jnp.sqrt(jnp.maximum(S[..., 0, 0], 1e-30))
@@ -627,11 +686,12 @@ def _filled(V, extent, tol):
     return jnp.where(inside, near, V)
 
 
-def _q_values(cone, device, parameter_sd, n, away, V, extent, D, A, tol):
-    """``(Q, s, t, ok, landing)``: the expected taps to go ``Q = 1 + (1 - P_in) E[max(V, 1)
-    | miss]`` of each candidate tap (the miss's expectation on the filled table,
-    :func:`_filled`) from the state ``(D, A)`` (module docstring); ``landing``
-    ``(u, a)`` its mean."""
+def _tap_landings(cone, device, parameter_sd, n, away, D, A, tol):
+    """``(s, t, ok, p_in, Dn, An, (u1, a1))``: the value rule's candidate taps from the
+    state ``(D, A)`` (:func:`_value_candidates`), whether each lies in the cone and the
+    speed range, its probability of landing inside ``tol`` (:func:`box_probability`),
+    the states ``(Dn, An)`` (C, 27) of its Gauss-Hermite landing nodes and its mean
+    landing ``(u1, a1)``: what :func:`_q_values` and :func:`_within_values` share."""
     s, t = _value_candidates(cone, n, away, D, A)
     ok, S = _line_covariances(cone, device, parameter_sd, s, t)
     u1 = s - D  # along the line, goal at 0
@@ -641,10 +701,44 @@ def _q_values(cone, device, parameter_sd, n, away, V, extent, D, A, tol):
     e = jnp.einsum("cij,kj->cki", Lc, jnp.asarray(_GH_NODES, S.dtype))  # (C, 27, 3)
     Dn = jnp.sqrt((u1[:, None] + e[..., 0]) ** 2 + e[..., 1] ** 2)
     An = a1[:, None] + e[..., 2]
+    return s, t, ok, p_in, Dn, An, (u1, a1)
+
+
+def _q_from(V, extent, cone, tol, ok, p_in, Dn, An):
+    """``Q = 1 + (1 - P_in) E[max(V, 1) | miss]`` of each candidate (inf where not ``ok``)."""
     Vn = jnp.maximum(value_at(_filled(V, extent, tol), extent, cone, Dn, An), 1.0)
-    EV = Vn @ jnp.asarray(_GH_WEIGHTS, S.dtype)
-    Q = jnp.where(ok, 1.0 + (1.0 - p_in) * EV, jnp.inf)
-    return Q, s, t, ok, (u1, a1)
+    EV = Vn @ jnp.asarray(_GH_WEIGHTS, Vn.dtype)
+    return jnp.where(ok, 1.0 + (1.0 - p_in) * EV, jnp.inf)
+
+
+def _within_from(W, extent, cone, tol, ok, p_in, Dn, An):
+    """``P_in + (1 - P_in) E[W | miss]`` of each candidate (-1 where not ``ok``): the
+    probability of finishing within ``k`` taps when ``W`` is that of ``k - 1`` taps (the
+    miss's expectation on the filled table, as for ``Q``; landings beyond the table read
+    its edge -- an upper bound there)."""
+    Wn = _bilinear(_filled(W, extent, tol), extent, Dn, An)
+    EW = Wn @ jnp.asarray(_GH_WEIGHTS, Wn.dtype)
+    return jnp.where(ok, jnp.clip(p_in + (1.0 - p_in) * EW, 0.0, 1.0), -1.0)
+
+
+def _q_values(cone, device, parameter_sd, n, away, V, extent, D, A, tol):
+    """``(Q, s, t, ok, landing)``: the expected taps to go ``Q = 1 + (1 - P_in) E[max(V, 1)
+    | miss]`` of each candidate tap (the miss's expectation on the filled table,
+    :func:`_filled`) from the state ``(D, A)`` (module docstring); ``landing``
+    ``(u1, a1)`` its mean."""
+    s, t, ok, p_in, Dn, An, landing = _tap_landings(cone, device, parameter_sd, n, away, D, A, tol)
+    return _q_from(V, extent, cone, tol, ok, p_in, Dn, An), s, t, ok, landing
+
+
+def _within_values(cone, device, parameter_sd, n, away, W, extent, D, A, tol):
+    """``(G, ok, landing, (s, t), (p_in, Dn, An))``: ``G`` (K, C) the probability that
+    each candidate tap from ``(D, A)`` finishes within ``k = 1..K`` taps when the taps
+    after it finish as the table ``W`` ((K, nD, nA): ``W[k-1]`` within ``k`` taps) says;
+    the rest as :func:`_tap_landings` (for ``Q`` of the same landings)."""
+    s, t, ok, p_in, Dn, An, landing = _tap_landings(cone, device, parameter_sd, n, away, D, A, tol)
+    prev = jnp.concatenate([jnp.zeros_like(W[:1]), W[:-1]])  # W_0 = 0 outside the tolerance (filled: 0 everywhere)
+    G = jax.vmap(lambda Wk: _within_from(Wk, extent, cone, tol, ok, p_in, Dn, An))(prev)
+    return G, ok, landing, (s, t), (p_in, Dn, An)
 
 
 @functools.partial(jax.jit, static_argnames=("shape", "candidates", "away", "sweeps"))
@@ -696,14 +790,54 @@ def _converged_value_table(*args, **kw):
     return V
 
 
+def _grid_nodes(shape, extent, tolerance):
+    nD, nA = shape
+    Dg, Ag = value_grid(nD, extent[0]), value_grid(nA, extent[1])
+    return Dg, Ag, (Dg[:, None] <= tolerance[0]) & (Ag[None, :] <= tolerance[1])
+
+
+@functools.partial(jax.jit, static_argnames=("shape", "candidates", "away", "taps"))
+def within_table(cone, device, parameter_sd, tolerance, extent, *, shape, candidates: int, away: bool, taps: int):
+    """``W`` (taps, nD, nA): under the linearised model of the value rule (module
+    docstring), the largest probability that *any* choice of the candidate taps finishes
+    within ``k = 1..taps`` taps from each node (``W[k-1]``; 1 inside ``tolerance``): the
+    budget-``k`` dynamic programme ``W_k = max_taps P_in + (1 - P_in) E[W_{k-1} | miss]``,
+    ``W_0 = 0`` outside the tolerance (the miss's expectation as for the value table:
+    27 Gauss-Hermite nodes on the table filled inside the tolerance).  Within the model and
+    over these candidates no planner's ``P(taps <= k)`` is larger, up to the accuracy of
+    the table's quadrature and interpolation (sampled runs of the policy it describes agree
+    within 0.03 in the tests); one sweep of the grid per ``k`` (each about one sweep of
+    :func:`value_table`)."""
+    Dg, Ag, inside = _grid_nodes(shape, extent, tolerance)
+
+    def step(W, _):
+        def node(D, A):
+            s, t, ok, p_in, Dn, An, _ = _tap_landings(cone, device, parameter_sd, candidates, away, D, A, tolerance)
+            return jnp.max(_within_from(W, extent, cone, tolerance, ok, p_in, Dn, An))
+        W2 = jnp.where(inside, 1.0, jax.lax.map(lambda D: jax.vmap(lambda A: node(D, A))(Ag), Dg))
+        return W2, W2
+
+    _, Ws = jax.lax.scan(step, jnp.where(inside, 1.0, 0.0), None, length=taps)
+    return Ws
+
+
+def _tie(landing, tol):
+    u1, a1 = landing
+    return _TIE * (u1**2 / tol[0] ** 2 + a1**2 / tol[1] ** 2)
+
+
+def _value_pick(Q, tie):
+    """The value rule's candidate and ``taps_left`` (Q rounded; -1: none below the cap)."""
+    pick = jnp.argmin(Q + tie)
+    return pick, Q[pick]
+
+
 def _expected_value(P, D, A, tol):
     """``(s, t, taps_left, found)`` of the expected-distance planner's value rule; the
     two-tap rule where ``tol`` is not the tolerance its value table was built for."""
-    Q, s, t, ok, (u1, a1) = _q_values(P.cone, P.device, P.parameter_sd, P.candidates, P.away, P.value,
-                                      P.value_extent, D, A, tol)
-    tie = _TIE * (u1**2 / tol[0] ** 2 + a1**2 / tol[1] ** 2)
-    pick = jnp.argmin(Q + tie)
-    q = Q[pick]
+    Q, s, t, ok, landing = _q_values(P.cone, P.device, P.parameter_sd, P.candidates, P.away, P.value,
+                                     P.value_extent, D, A, tol)
+    pick, q = _value_pick(Q, _tie(landing, tol))
     left = jnp.where(q < P.horizon, jnp.maximum(jnp.round(q), 1.0), -1.0).astype(jnp.int32)
     s2, t2, left2, found2 = _expected_two_tap(P, D, A, tol)
     same = jnp.all(tol == P.value_tolerance)
