@@ -36,10 +36,10 @@ Table 6.8's rotation spread per translation), expected-distance: the world's spr
 minimising the expected taps to go of its value table (``lookahead="value"``; its first
 version, the two-tap lookahead, is printed beside it in the full run).  The full run also
 prints the floor of each task (the fewest exact taps that can make it: 10 deg in 10 mm
-lies outside one tap's cone), the best probability any planner has of finishing within
-1-5 taps under the expected-distance planner's linearised model
-(:meth:`~tapjax.planning.error_planners.ErrorPlanner.finish_within`: what that model
-allows a median and a 90th percentile to be) beside each row's sampled fractions, and
+lies outside one tap's cone), the best probability of finishing within 1-5 taps under the
+expected-distance planner's linearised model over its candidate taps and over a finer set
+(:meth:`~tapjax.planning.error_planners.ErrorPlanner.finish_within`) beside each row's
+sampled fractions, and
 whether the expected-distance planner needs fewer taps (median, p90, mean) than every
 thesis planner that reaches the goal.  It also runs the thesis task with the rod's usable
 incidence imposed (section 5.2.5: 15-20 deg; rows ``| incidence 15 deg`` and ``| incidence
@@ -72,6 +72,8 @@ TASK = (0.010, math.radians(10.0))
 HARD_ROTATION = math.radians(25.0)  # a harder task (full run only): 10 mm with 25 deg
 TWO_TAP = "expected-distance (two-tap lookahead)"  # the first version (rows of the full run)
 INCIDENCE = (15.0, 20.0)  # deg (full run): rows with the rod's usable incidence of section 5.2.5 imposed
+FINE = 96  # candidate tap lengths per direction of the rows "expected-distance (96 candidates)" (full run)
+FINE_LABEL = f"expected-distance ({FINE} candidates)"
 AIM = 0.7  # rows "aim": the planner's tolerance is this fraction of the task's (success still judged at 1 mm / 1 deg)
 TOL = (1e-3, math.radians(1.0))
 MAX_TAPS = 12
@@ -154,6 +156,13 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
         planners[TWO_TAP] = planners["expected-distance"].replace(lookahead="two-tap")
         timing[TWO_TAP] = {"make": 0.0}
         kinds = kinds + (TWO_TAP,)
+    if "expected-distance" in planners and not quick and (only is None or any(FINE_LABEL in x for x in only)):
+        # the same planner with a finer candidate set (24 lengths per direction by default)
+        t0 = time.perf_counter()
+        planners[FINE_LABEL] = tj.planner("expected-distance", device=world_dev, parameter_sd=psd, candidates=FINE,
+                                          table=table)
+        timing[FINE_LABEL] = {"make": time.perf_counter() - t0}
+        kinds = kinds + (FINE_LABEL,)
     # the thesis's rod with its usable incidence imposed (section 5.2.5: 15-20 deg): the same
     # planners for that device (the same compiled closed loop per kind)
     limited = {}
@@ -193,7 +202,9 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
                                  for k in ("multi-tap", "expected-distance")]
     configs += [] if quick else [(f"{k} @ 25 deg", k, world_dev, noise) for k in tj.PLANNER_KINDS]
     configs += [] if quick else [(TWO_TAP, TWO_TAP, world_dev, noise),
-                                 (f"{TWO_TAP} @ 25 deg", TWO_TAP, world_dev, noise)]
+                                 (f"{TWO_TAP} @ 25 deg", TWO_TAP, world_dev, noise),
+                                 (FINE_LABEL, FINE_LABEL, world_dev, noise),
+                                 (f"{FINE_LABEL} @ 25 deg", FINE_LABEL, world_dev, noise)]
     configs = [c + (c[1],) for c in configs]  # (label, kind, world device, noise, planner key)
     configs += [(k + tag, k, dev_t, noise, k + tag) for tag, dev_t in limited.items() for k in tj.PLANNER_KINDS]
     configs = [c for c in configs if c[4] in planners]
@@ -202,16 +213,17 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
     sims = {}
     for label, kind, dev, nz, key in configs:
         g_cfg = goal_hard if " @ " in label else goal
-        if kind not in sims:
-            t0 = time.perf_counter()
-            sims[kind] = sim.lower(planners[kind if kind in planners else key], dev, nz, start, goal, keys).compile()
-            timing.setdefault(kind, {"make": float("nan")})["compile"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
         plan = planners[key]
+        shape = jax.tree_util.tree_structure(plan)  # one compiled program per planner structure (static options)
+        if shape not in sims:
+            t0 = time.perf_counter()
+            sims[shape] = sim.lower(plan, dev, nz, start, goal, keys).compile()
+            timing[kind]["compile"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
         if ", aim " in label:
             # the expected-distance value table is built for a tolerance: rebuilt for the aim
             plan = plan.with_tolerance(plan.tolerance * AIM)
-        r = jax.block_until_ready(sims[kind](plan, dev, nz, start, g_cfg, keys))
+        r = jax.block_until_ready(sims[shape](plan, dev, nz, start, g_cfg, keys))
         dt = time.perf_counter() - t0
         st = _stats(r, MAX_TAPS)
         st["seconds"] = dt
@@ -245,6 +257,10 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
                      f"{tm.get('compile', float('nan')):.1f} s ({n} runs, {min(LANES, n)} lanes)")
     if "expected-distance" in planners:
         lines += _floor_lines(planners["expected-distance"].cone)
+    for tag in limited:
+        if "expected-distance" + tag in planners:
+            lines += [f"{line} [rod incidence <= {tag.split()[-2]} deg]"
+                      for line in _floor_lines(planners["expected-distance" + tag].cone, tasks=1)]
         ev = planners["expected-distance"]
         if getattr(ev, "value", None) is not None:
             for name, rot in (("thesis task", TASK[1]), ("harder task", HARD_ROTATION)):
@@ -261,9 +277,9 @@ def run(out: Path, quick: bool = False, progress=None, only=None) -> dict:
     for suffix, name, _ in worlds:
         thesis_rows = {k: results[f"{k}{suffix}"][1] for k in ("exact-two-tap", "conservative-two-tap", "multi-tap")
                        if f"{k}{suffix}" in results}
-        if f"expected-distance{suffix}" in results and thesis_rows:
-            lines.append(_fewer_line(name, "expected-distance", results[f"expected-distance{suffix}"][1],
-                                     thesis_rows))
+        for ours in ("expected-distance", FINE_LABEL):
+            if f"{ours}{suffix}" in results and thesis_rows:
+                lines.append(_fewer_line(name, ours, results[f"{ours}{suffix}"][1], thesis_rows))
     if not quick and only is None:
         lines += _square_rows(tj, jax, jnp, out, progress)
     files = [write_csv(out / "summary.csv", ["config", "planner", "runs", "success", "success_within_10", "median_taps",
@@ -304,18 +320,19 @@ def _world_of(label):
     return ""
 
 
-def _bound_lines(ev, results, jnp, suffix, name, rot, taps=5):
+def _bound_lines(ev, results, jnp, suffix, name, rot, taps=5, finer=96):
     """The best probability of finishing within k taps under the expected-distance
-    planner's model (:meth:`ErrorPlanner.finish_within`) for one task and world, beside
-    the fraction of each of its rows' runs that did, and what it implies for any planner's
-    median and 90th percentile."""
-    best = np.asarray(ev.finish_within(jnp.zeros(3), jnp.array([TASK[0], 0.0, rot]), taps=taps).best)
-    q = {p: next((k for k, b in zip(range(1, taps + 1), best) if b >= p), None) for p in (0.5, 0.9)}
-    lines = [f"bound, {name}: under the expected-distance planner's linearised model the best probability of "
-             f"finishing within 1..{taps} taps (any choice of its candidate taps, knowing the taps left) is "
-             + " / ".join(f"{b:.3f}" for b in best)
-             + (f": in that model no planner's median is below {q[0.5]} taps nor its 90th percentile below "
-                f"{q[0.9]}" if q[0.5] and q[0.9] else "")]
+    planner's model (:meth:`ErrorPlanner.finish_within`) over its candidate taps and over
+    a finer set (``finer`` lengths per direction: how far it has converged; it can only
+    be a lower estimate of what any tap could do), for one task and world, beside the
+    fraction of each of its rows' runs that did."""
+    goal = jnp.array([TASK[0], 0.0, rot])
+    best = np.asarray(ev.finish_within(jnp.zeros(3), goal, taps=taps).best)
+    more = np.asarray(ev.finish_within(jnp.zeros(3), goal, taps=taps, candidates=finer).best)
+    lines = [f"model, {name}: under the expected-distance planner's linearised model the best probability of "
+             f"finishing within 1..{taps} taps, tap by tap knowing the taps left, is "
+             + " / ".join(f"{b:.3f}" for b in best) + f" over its candidate taps ({ev.candidates} lengths per "
+             f"direction) and " + " / ".join(f"{b:.3f}" for b in more) + f" over {finer} (a finer set can only add)"]
     for label, (r, st) in results.items():
         if _world_of(label) == suffix and " + " not in label and not label.startswith("round"):
             taps_, ok = np.asarray(r.taps), np.asarray(r.success)
@@ -324,7 +341,7 @@ def _bound_lines(ev, results, jnp, suffix, name, rot, taps=5):
     return lines
 
 
-def _floor_lines(cone):
+def _floor_lines(cone, tasks=2):
     """The fewest exact taps along the start-goal line for each task (no errors): k taps
     of lengths in the device's range with rotations within the cone (each at most ``c L``
     and the speed range's limit at that ratio), net translation ``D``; a brute-force
@@ -357,7 +374,7 @@ def _floor_lines(cone):
 
     lines = []
     best_one = float(np.max(rot))  # the largest rotation of one tap: k taps in any directions turn <= k times it
-    for name, (D, A) in (("thesis task", TASK), ("harder task", (TASK[0], HARD_ROTATION))):
+    for name, (D, A) in (("thesis task", TASK), ("harder task", (TASK[0], HARD_ROTATION)))[:tasks]:
         m = [best(k, D) for k in (1, 2, 3)]
         k_min = next((k for k, v in zip((1, 2, 3), m) if v >= A), None)
         spare = f" (and {k_min} only with {math.degrees(m[k_min - 1] - A):.1f} deg to spare)" if k_min else ""
@@ -411,8 +428,8 @@ def _square_rows(tj, jax, jnp, out, progress, n=SQUARE_RUNS):
 
 
 def _slug(label):
-    return (label.replace(" + ", "_").replace(" / ", "_").replace(",", "").replace("@", "at").replace("(", "")
-            .replace(")", "").replace(" ", "_"))
+    return (label.replace(" + ", "_").replace(" / ", "_").replace(" | ", "_").replace(",", "").replace("@", "at")
+            .replace("(", "").replace(")", "").replace(" ", "_"))
 
 
 def _frame(start, goal):

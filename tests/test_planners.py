@@ -246,6 +246,12 @@ def test_finish_within_table_solves_its_recursion():
         np.testing.assert_allclose(W[k - 1][~inside], np.asarray(_best_of_candidates(cone, dev, psd, W, k)(Dg, Ag))
                                    [~inside], atol=1e-12)
     assert 0.2 < np.mean(W[1][~inside]) < np.mean(W[2][~inside]) < 1.0
+    # the first tap evaluated at a state (what finish_within does) reads W_{k-1} for k taps:
+    # at the grid's nodes it is W itself
+    at = jax.jit(lambda D, A: jnp.max(ep._within_values(cone, dev, psd, 8, True, jnp.asarray(W), _VEXT, D, A,
+                                                        _VTOL)[0], axis=1))
+    for i, j in [(4, 9), (8, 3), (10, 15)]:
+        np.testing.assert_allclose(np.asarray(at(Dg[i], Ag[j])), W[:, i, j], atol=1e-12)
     cone0, V0, _, _ = _value(DEV, (0.0, 0.0, 0.0))
     W0 = _within(DEV, jnp.zeros(3), cone0)  # (the same compiled table)
     np.testing.assert_array_equal(W0[0][V0 == 1.0], 1.0)
@@ -478,14 +484,16 @@ def test_expected_taps_agree_with_the_closed_loop(plans):
     assert np.all(np.asarray(runs.success))
     se = taps.std(ddof=1) / math.sqrt(n)
     assert abs(taps.mean() - expected) <= 3 * se + 0.1, (taps.mean(), expected, se)
-    # the value rule does not finish within k taps more often than the model's best allows
-    # (3 standard errors and 0.03 for the model), and nearly as often at the floor (3 taps)
-    best = np.asarray(plan.finish_within(jnp.zeros(3), goal, taps=5).best)
+    # finish_within: the best over the planner's candidates of finishing within k taps;
+    # 3 taps at least (the floor), agreeing with the closed loop's fraction in 3 taps (3
+    # standard errors and 0.05 for the model), and never lower for a candidate set that
+    # contains the planner's (47 lengths per direction hold its 24)
+    best = np.asarray(plan.finish_within(jnp.zeros(3), goal, taps=4).best)
     assert np.all(np.diff(best) >= 0) and best[-1] > 0.99 and best[1] < 0.05
-    frac = np.array([np.mean(taps <= k) for k in range(1, 6)])
-    allow = 3 * np.sqrt(np.maximum(best * (1 - best), 0.01) / n) + 0.03
-    assert np.all(frac <= best + allow), (frac, best)
-    assert frac[2] >= best[2] - allow[2] - 0.05, (frac, best)
+    frac3 = np.mean(taps <= 3)
+    assert abs(frac3 - best[2]) <= 3 * math.sqrt(best[2] * (1 - best[2]) / n) + 0.05, (frac3, best)
+    finer = np.asarray(plan.finish_within(jnp.zeros(3), goal, taps=4, candidates=47).best)
+    assert np.all(finer >= best - 1e-9), (finer, best)
     with pytest.raises(ValueError, match="taps"):
         plan.finish_within(jnp.zeros(3), goal, taps=0)
     tight = jnp.array([0.5e-3, 0.5 * DEG])

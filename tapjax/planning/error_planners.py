@@ -120,11 +120,12 @@ is constant for a given translation whatever the rotation.  The ellipse is the s
     and model, the budget-``k`` programme ``W_k = max_taps P_in + (1 - P_in) E[W_{k-1} |
     miss]`` (``W_0 = 0`` outside the tolerance, 1 inside; the miss's expectation as for
     ``Q``, the table clamped at its edge): ``W_k(D, A)`` the largest probability that any
-    choice of the candidate taps, knowing how many taps are left, finishes within ``k``
-    taps -- within the model, a bound on every planner's ``P(taps <= k)`` and so on its
-    quantiles, up to the table's quadrature and interpolation
-    (:meth:`ErrorPlanner.finish_within` evaluates the first tap at the state itself;
-    sampled runs of the policy it describes agree within 0.03 in the tests).
+    choice of the planner's candidate taps, knowing how many taps are left, finishes within
+    ``k`` taps (:meth:`ErrorPlanner.finish_within` evaluates the first tap at the state
+    itself; sampled runs of the policy it describes agree within 0.03 in the tests, on
+    uncorrelated landings).  It is the best over *these candidates*, not over every
+    possible tap: a finer candidate set can do better (``finish_within(...,
+    candidates=n)`` recomputes it for another set, to check how far it has converged).
 
     ``lookahead="two-tap"`` (the first version): the score of a candidate is the
     probability of missing the tolerance after it (the direct tap) or after it and the
@@ -311,30 +312,38 @@ class ErrorPlanner:
                                    shape=self.value.shape, candidates=self.candidates, away=self.away)
         return self.replace(tolerance=tol, value_tolerance=tol, value=V)
 
-    def finish_within(self, pose, goal, taps=6):
+    def finish_within(self, pose, goal, taps=6, candidates=None):
         """:class:`FinishWithin` at ``goal - pose`` (world poses, any batch shape ``(..., 3)``):
         under the planner's linearised model, the largest probability that any choice of its
         candidate taps finishes within ``k = 1..taps`` taps (``taps`` static) -- the first
         tap evaluated at the state itself, the later ones on :func:`within_table`.
-        Expected-distance with ``lookahead="value"`` only.  Building the table is one
-        value-table sweep per ``k`` (about 3 s each at the default grid on this project's
-        2-core machine)."""
+        ``candidates`` (default the planner's): tap lengths per direction of the candidate
+        set, to see how the best changes with a finer set (it can only be a lower estimate
+        of what any tap could do).  Expected-distance with ``lookahead="value"`` only.
+        Building the table is one value-table sweep per ``k`` up to ``taps - 1`` (about 3 s
+        each at the default grid and candidates on this project's 2-core machine)."""
         if self.value is None:
             raise ValueError("finish_within needs the expected-distance planner with lookahead='value'")
-        if int(taps) != taps or int(taps) < 1:
+        if isinstance(taps, bool) or int(taps) != taps or int(taps) < 1:
             raise ValueError(f"taps must be an integer >= 1, got {taps!r}")
-        K = int(taps)
-        W = within_table(self.cone, self.device, self.parameter_sd, self.value_tolerance, self.value_extent,
-                         shape=self.value.shape, candidates=self.candidates, away=self.away, taps=K)
+        n = self.candidates if candidates is None else candidates
+        if isinstance(n, bool) or int(n) != n or int(n) < 2:
+            raise ValueError(f"candidates must be an integer >= 2, got {candidates!r}")
+        K, n = int(taps), int(n)
+        # W_1..W_{K-1} on the grid, and a last row that _within_values does not read
+        last = jnp.zeros((1,) + self.value.shape, self.value.dtype)
+        W = last if K == 1 else jnp.concatenate([within_table(
+            self.cone, self.device, self.parameter_sd, self.value_tolerance, self.value_extent, shape=self.value.shape,
+            candidates=n, away=self.away, taps=K - 1), last])
         d = jnp.asarray(goal) - jnp.asarray(pose)
         D, A = jnp.hypot(d[..., 0], d[..., 1]), wrap_angle(d[..., 2])
         tol = self.value_tolerance
 
         def at(Di, Ai):
-            G = _within_values(self.cone, self.device, self.parameter_sd, self.candidates, self.away, W,
-                               self.value_extent, Di, Ai, tol)[0]
+            G = _within_values(self.cone, self.device, self.parameter_sd, n, self.away, W, self.value_extent, Di,
+                               Ai, tol)[0]
             done = (Di <= tol[0]) & (jnp.abs(Ai) <= tol[1])
-            return jnp.where(done, 1.0, jnp.max(G, axis=1))
+            return jnp.where(done, 1.0, jnp.maximum(jnp.max(G, axis=1), 0.0))
 
         flat = jax.vmap(at)(D.reshape(-1), A.reshape(-1))
         return FinishWithin(jnp.arange(1, K + 1), flat.reshape(D.shape + (K,)))
@@ -361,8 +370,9 @@ class FinishWithin:
     expected-distance planner's linearised model (:meth:`ErrorPlanner.finish_within`):
     ``best`` (..., K) the largest that any choice of its candidate taps reaches, tap by
     tap knowing the taps left (the budget-``k`` programme of :func:`within_table`): within
-    the model, no planner of the same candidates does better (up to the table's
-    quadrature and interpolation, checked against sampled runs in the tests)."""
+    the model, no planner choosing among the same candidates does better (up to the
+    table's quadrature and interpolation, checked against sampled runs in the tests); a
+    finer candidate set can (``finish_within(..., candidates=n)``)."""
 
     taps: jax.Array
     best: jax.Array
@@ -715,7 +725,7 @@ def _within_from(W, extent, cone, tol, ok, p_in, Dn, An):
     """``P_in + (1 - P_in) E[W | miss]`` of each candidate (-1 where not ``ok``): the
     probability of finishing within ``k`` taps when ``W`` is that of ``k - 1`` taps (the
     miss's expectation on the filled table, as for ``Q``; landings beyond the table read
-    its edge -- an upper bound there)."""
+    its edge)."""
     Wn = _bilinear(_filled(W, extent, tol), extent, Dn, An)
     EW = Wn @ jnp.asarray(_GH_WEIGHTS, Wn.dtype)
     return jnp.where(ok, jnp.clip(p_in + (1.0 - p_in) * EW, 0.0, 1.0), -1.0)
@@ -803,17 +813,18 @@ def within_table(cone, device, parameter_sd, tolerance, extent, *, shape, candid
     within ``k = 1..taps`` taps from each node (``W[k-1]``; 1 inside ``tolerance``): the
     budget-``k`` dynamic programme ``W_k = max_taps P_in + (1 - P_in) E[W_{k-1} | miss]``,
     ``W_0 = 0`` outside the tolerance (the miss's expectation as for the value table:
-    27 Gauss-Hermite nodes on the table filled inside the tolerance).  Within the model and
-    over these candidates no planner's ``P(taps <= k)`` is larger, up to the accuracy of
-    the table's quadrature and interpolation (sampled runs of the policy it describes agree
-    within 0.03 in the tests); one sweep of the grid per ``k`` (each about one sweep of
-    :func:`value_table`)."""
+    27 Gauss-Hermite nodes on the table filled inside the tolerance; a node with no
+    feasible candidate gets 0).  Within the model no planner choosing among these
+    candidates has a larger ``P(taps <= k)``, up to the accuracy of the table's quadrature
+    and interpolation (sampled runs of the policy it describes agree within 0.03 in the
+    tests); a planner with more candidates can.  One sweep of the grid per ``k`` (each
+    about one sweep of :func:`value_table`)."""
     Dg, Ag, inside = _grid_nodes(shape, extent, tolerance)
 
     def step(W, _):
         def node(D, A):
             s, t, ok, p_in, Dn, An, _ = _tap_landings(cone, device, parameter_sd, candidates, away, D, A, tolerance)
-            return jnp.max(_within_from(W, extent, cone, tolerance, ok, p_in, Dn, An))
+            return jnp.maximum(jnp.max(_within_from(W, extent, cone, tolerance, ok, p_in, Dn, An)), 0.0)
         W2 = jnp.where(inside, 1.0, jax.lax.map(lambda D: jax.vmap(lambda A: node(D, A))(Ag), Dg))
         return W2, W2
 
