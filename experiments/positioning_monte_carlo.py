@@ -46,7 +46,8 @@ incidence imposed (section 5.2.5: 15-20 deg; rows ``| incidence 15 deg`` and ``|
 20 deg``), every planner made for that device: with tapjax's rigid-body impact the
 unlimited rod's cone (0.71 deg/mm) makes the task a two-tap one for every good planner,
 while 15 deg leaves 0.15 deg/mm and a task of at least three taps, nearer the thesis's
-five.  ``--only LABELS``
+five.  Rows ``expected-distance (96 candidates)`` are the same planner with four times its
+default 24 candidate tap lengths per direction.  ``--only LABELS``
 (row labels separated by ``;``) runs some rows only.
 
 Figures (``run(..., quick)`` writes them; ``--plot DIR`` of the command line too): one
