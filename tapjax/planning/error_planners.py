@@ -751,6 +751,13 @@ def _within_values(cone, device, parameter_sd, n, away, W, extent, D, A, tol):
     return G, ok, landing, (s, t), (p_in, Dn, An)
 
 
+def _grid_nodes(shape, extent, tolerance):
+    """``(D nodes, A nodes, inside the tolerance)`` of the value grid ``shape`` over ``extent``."""
+    nD, nA = shape
+    Dg, Ag = value_grid(nD, extent[0]), value_grid(nA, extent[1])
+    return Dg, Ag, (Dg[:, None] <= tolerance[0]) & (Ag[None, :] <= tolerance[1])
+
+
 @functools.partial(jax.jit, static_argnames=("shape", "candidates", "away", "sweeps"))
 def value_table(cone, device, parameter_sd, tolerance, extent, horizon, *, shape, candidates: int, away: bool,
                 sweeps: int = 100, converged=None):
@@ -759,12 +766,9 @@ def value_table(cone, device, parameter_sd, tolerance, extent, horizon, *, shape
     [rad])``, 0 inside ``tolerance``, at most ``horizon``; the last sweep's largest change
     (below ``converged`` -- default ``max(1e-7, 100 eps horizon)`` -- when the iteration
     converged within ``sweeps``; NaN ends it too, and is reported as such)."""
-    nD, nA = shape
-    Dg = value_grid(nD, extent[0])
-    Ag = value_grid(nA, extent[1])
+    Dg, Ag, inside = _grid_nodes(shape, extent, tolerance)
     if converged is None:
         converged = jnp.maximum(1e-7, 100.0 * jnp.finfo(Dg.dtype).eps * horizon)
-    inside = (Dg[:, None] <= tolerance[0]) & (Ag[None, :] <= tolerance[1])
     horizon = jnp.asarray(horizon, Dg.dtype)
 
     def sweep(V):
@@ -798,12 +802,6 @@ def _converged_value_table(*args, **kw):
                            f"after {int(k)} sweeps (NaN: a non-finite covariance or cone); try another "
                            f"value_extent or value_points, or lookahead='two-tap'")
     return V
-
-
-def _grid_nodes(shape, extent, tolerance):
-    nD, nA = shape
-    Dg, Ag = value_grid(nD, extent[0]), value_grid(nA, extent[1])
-    return Dg, Ag, (Dg[:, None] <= tolerance[0]) & (Ag[None, :] <= tolerance[1])
 
 
 @functools.partial(jax.jit, static_argnames=("shape", "candidates", "away", "taps"))
