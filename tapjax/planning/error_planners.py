@@ -688,10 +688,9 @@ def _filled(V, extent, tol):
     values at the first nodes beyond it in distance and in rotation (same row / column):
     the table a miss near the tolerance sees, continuous across its edge."""
     nD, nA = V.shape
-    Dg, Ag = value_grid(nD, extent[0]), value_grid(nA, extent[1])
+    Dg, Ag, inside = _grid_nodes(V.shape, extent, tol)
     iD = jnp.minimum(jnp.sum(Dg <= tol[0]), nD - 1)  # the first distance node beyond the tolerance
     jA = jnp.minimum(jnp.sum(Ag <= tol[1]), nA - 1)
-    inside = (Dg[:, None] <= tol[0]) & (Ag[None, :] <= tol[1])
     near = 0.5 * (V[iD, :][None, :] + V[:, jA][:, None])
     return jnp.where(inside, near, V)
 
